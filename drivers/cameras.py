@@ -1,0 +1,261 @@
+"""Cameras: live capture through OpenCV, and replay of recorded images from a folder.
+
+Both implement `rotcal.machine.Camera` and deliver frames in the conventions' orientation
+and greyscale: columns (u) grow along -Y, rows (v) along -Z (the camera looking along +X,
+Z up). A camera mounted otherwise is described by `ImageOrientation` (which machine
+direction its columns and rows grow along), and its frames are turned and flipped into
+the conventions' orientation here, so nothing downstream needs to know. Frames carry no
+readings: the composed machine (`config.py`) stamps axis readings and the table angle.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from rotcal.machine import Frame, MachineError
+
+Pixels = npt.NDArray[np.integer[Any]]
+IMAGE_SUFFIXES = (".png", ".tif", ".tiff")
+_IMAGE_AXES = ("+Y", "-Y", "+Z", "-Z")
+_BIT_DEPTHS = {np.dtype(np.uint8): 8, np.dtype(np.uint16): 16}
+
+
+@dataclass(frozen=True)
+class ImageOrientation:
+    """The machine direction along which a raw image's columns (u) and rows (v) grow.
+
+    The conventions' default is u along -Y and v along -Z; any of the eight turns and
+    mirrors of the image is one choice of (u_axis, v_axis) from +Y, -Y, +Z, -Z.
+    """
+
+    u_axis: str = "-Y"
+    v_axis: str = "-Z"
+
+    def __post_init__(self) -> None:
+        if self.u_axis not in _IMAGE_AXES or self.v_axis not in _IMAGE_AXES:
+            raise ValueError(f"image axes must be among {', '.join(_IMAGE_AXES)}")
+        if self.u_axis[1] == self.v_axis[1]:
+            raise ValueError(f"u_axis {self.u_axis} and v_axis {self.v_axis} must differ in Y/Z")
+
+    @property
+    def transposed(self) -> bool:
+        return self.u_axis[1] == "Z"
+
+    def apply(self, pixels: Pixels) -> Pixels:
+        """The raw image turned into the conventions' orientation."""
+        u_axis, v_axis = self.u_axis, self.v_axis
+        if self.transposed:  # columns along Z: swap the image axes first
+            pixels = pixels.T
+            u_axis, v_axis = v_axis, u_axis
+        if u_axis == "+Y":
+            pixels = pixels[:, ::-1]
+        if v_axis == "+Z":
+            pixels = pixels[::-1, :]
+        return np.ascontiguousarray(pixels)
+
+    def shape(self, raw_shape: tuple[int, int]) -> tuple[int, int]:
+        rows, columns = raw_shape
+        return (columns, rows) if self.transposed else (rows, columns)
+
+
+def to_grey(image: npt.NDArray[Any], source: str) -> tuple[Pixels, int]:
+    """(greyscale pixels, bit depth) of an 8- or 16-bit image; colour is converted (BGR)."""
+    depth = _BIT_DEPTHS.get(image.dtype)
+    if depth is None:
+        raise MachineError(
+            source, f"pixels of type {image.dtype} are neither 8- nor 16-bit",
+            hint="record 8- or 16-bit greyscale or colour images",
+        )
+    if image.ndim == 3 and image.shape[2] == 1:
+        image = image[:, :, 0]
+    elif image.ndim == 3 and image.shape[2] in (3, 4):
+        code = cv2.COLOR_BGR2GRAY if image.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
+        image = cv2.cvtColor(image, code)
+    elif image.ndim != 2:
+        raise MachineError(source, f"cannot read an image of shape {image.shape} as greyscale")
+    return image, depth
+
+
+def _check_pixel_size(source: str, pixel_size_mm: float) -> None:
+    if not pixel_size_mm > 0:
+        raise MachineError(source, f"pixel size {pixel_size_mm} mm/px must be positive")
+
+
+class OpenCVCamera:
+    """A camera (or stream, or video file) read through `cv2.VideoCapture`.
+
+    `source` is a device index or a URL/path. `exposure` and `gain` are passed to the
+    backend in its own units; a backend that refuses one is an error, not silently ignored,
+    so a run never records a setting that was not applied.
+    """
+
+    def __init__(
+        self,
+        source: int | str,
+        *,
+        pixel_size_mm: float,
+        orientation: ImageOrientation | None = None,
+        exposure: float | None = None,
+        gain: float | None = None,
+        bit_depth: int | None = None,
+    ) -> None:
+        self.source = source
+        self.device = f"camera {source!r}"
+        _check_pixel_size(self.device, pixel_size_mm)
+        self._pixel_size_mm = pixel_size_mm
+        self.orientation = orientation or ImageOrientation()
+        if bit_depth not in (None, 8, 12, 16):
+            raise MachineError(self.device, f"bit depth {bit_depth} is not 8, 12 or 16")
+        self.exposure, self.gain, self.bit_depth = exposure, gain, bit_depth
+        self._capture = cv2.VideoCapture(source)
+        if not self._capture.isOpened():
+            raise MachineError(
+                self.device, "cannot open",
+                hint="check the device index or URL, that the camera is plugged in and free",
+            )
+        backend = self._capture.getBackendName()
+        for name, prop, value in (
+            ("exposure", cv2.CAP_PROP_EXPOSURE, exposure),
+            ("gain", cv2.CAP_PROP_GAIN, gain),
+        ):
+            if value is not None and not self._capture.set(prop, value):
+                self.close()
+                raise MachineError(
+                    self.device,
+                    f"the {backend} backend does not set {name}",
+                    hint=f"remove {name} from the camera configuration or set it at the camera",
+                )
+        raw = (
+            int(self._capture.get(cv2.CAP_PROP_FRAME_HEIGHT)),
+            int(self._capture.get(cv2.CAP_PROP_FRAME_WIDTH)),
+        )
+        self._shape = self.orientation.shape(raw)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self._shape
+
+    @property
+    def pixel_size_mm(self) -> float:
+        return self._pixel_size_mm
+
+    def capture(self) -> Frame:
+        ok, image = self._capture.read()
+        if not ok or image is None:
+            raise MachineError(
+                self.device, "delivered no frame",
+                hint="check the cable or stream; a video file has ended",
+            )
+        pixels, depth = to_grey(image, self.device)
+        return Frame(pixels=self.orientation.apply(pixels), bit_depth=self.bit_depth or depth)
+
+    def close(self) -> None:
+        self._capture.release()
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "driver": "opencv",
+            "source": self.source,
+            "pixel_size_mm": self._pixel_size_mm,
+            "u_axis": self.orientation.u_axis,
+            "v_axis": self.orientation.v_axis,
+            "exposure": self.exposure,
+            "gain": self.gain,
+        }
+
+
+def _natural_key(path: Path) -> list[Any]:
+    """'img2' before 'img10': digit runs compare as numbers."""
+    return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", path.name)]
+
+
+def recorded_images(folder: Path) -> list[Path]:
+    """The PNG/TIFF files of `folder`, in natural name order."""
+    if not folder.is_dir():
+        raise MachineError(f"replay camera {folder}", "is not a folder")
+    images = [p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file()]
+    if not images:
+        raise MachineError(
+            f"replay camera {folder}", "holds no PNG or TIFF images",
+            hint="point the replay camera at the folder of a recorded run's images",
+        )
+    return sorted(images, key=_natural_key)
+
+
+class ReplayCamera:
+    """Serves recorded images in order, one per capture, so a recorded run can be analysed again.
+
+    After the last image it raises (or starts over when `loop`). Every image must have the
+    first one's shape.
+    """
+
+    def __init__(
+        self,
+        folder: Path,
+        *,
+        pixel_size_mm: float,
+        orientation: ImageOrientation | None = None,
+        loop: bool = False,
+    ) -> None:
+        self.folder = folder
+        self.device = f"replay camera {folder}"
+        _check_pixel_size(self.device, pixel_size_mm)
+        self._pixel_size_mm = pixel_size_mm
+        self.orientation = orientation or ImageOrientation()
+        self.loop = loop
+        self.images: Sequence[Path] = recorded_images(folder)
+        self._next = 0
+        first, _ = self._read(self.images[0])
+        self._shape = self.orientation.shape((first.shape[0], first.shape[1]))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self._shape
+
+    @property
+    def pixel_size_mm(self) -> float:
+        return self._pixel_size_mm
+
+    def capture(self) -> Frame:
+        if self._next == len(self.images):
+            if not self.loop:
+                raise MachineError(
+                    self.device, f"all {len(self.images)} recorded images have been served",
+                    hint="the program takes more images than were recorded",
+                )
+            self._next = 0
+        path = self.images[self._next]
+        self._next += 1
+        pixels, depth = self._read(path)
+        pixels = self.orientation.apply(pixels)
+        if pixels.shape != self._shape:
+            raise MachineError(
+                self.device, f"{path.name} is {pixels.shape[1]}x{pixels.shape[0]} px, "
+                f"the first image {self._shape[1]}x{self._shape[0]} px",
+            )
+        return Frame(pixels=pixels, bit_depth=depth)
+
+    def _read(self, path: Path) -> tuple[Pixels, int]:
+        image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if image is None:
+            raise MachineError(self.device, f"cannot read {path.name}", hint="is it a valid image?")
+        return to_grey(image, f"{self.device}: {path.name}")
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "driver": "replay",
+            "folder": str(self.folder),
+            "images": len(self.images),
+            "pixel_size_mm": self._pixel_size_mm,
+            "u_axis": self.orientation.u_axis,
+            "v_axis": self.orientation.v_axis,
+            "loop": self.loop,
+        }

@@ -1,0 +1,149 @@
+"""Artifact kinds: what a scene's `[[objects]]` entry may be, and how each becomes a body.
+
+Each kind is a pydantic model (its scene keys, defaults and checks) registered under its
+`kind` name; it draws its footprint on the table (for the overlap check) and builds its
+body at a table placement. A new kind — a plate with holes, say — is a new class here with
+`@artifact_kind`; neither the scene loader nor the renderer changes.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, ClassVar, Literal, TypeVar
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from rotcal.drivers.virtual import polygons as pg
+from rotcal.drivers.virtual.bodies import Body, ConvexPolyhedron, Cylinder, Face, Material
+from rotcal.drivers.virtual.texture import face_offset_texels
+from rotcal.drivers.virtual.world import ArtifactModel, Placement
+
+PositiveMm = Annotated[float, Field(gt=0.0, le=500.0)]
+_FOOTPRINT_SAMPLES = 256  # polygon standing for a round footprint (overlap check only)
+
+
+class Spec(BaseModel):
+    """Base of every scene section: strict types, unknown keys refused, frozen."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
+
+
+class ArtifactSpec(Spec, ArtifactModel):
+    KIND: ClassVar[str]
+    kind: str
+    name: str = Field(min_length=1)
+    position: tuple[float, float] = (0.0, 0.0)  # mm from O_R in the table frame at angle 0
+    yaw_deg: float = Field(default=0.0, ge=-180.0, le=180.0)
+    albedo: float = Field(default=1.0, gt=0.0, le=1.0)
+    texture_rms: float = Field(default=0.03, ge=0.0, le=0.3)
+
+    def footprint_mm(self) -> pg.Polygon:
+        """Its outline on the table top, table frame at angle 0, mm."""
+        raise NotImplementedError
+
+    def _to_table(self, p: np.typing.ArrayLike) -> np.typing.NDArray[np.float64]:
+        """Artifact frame (base centre, yaw 0) → table frame."""
+        c, s = math.cos(math.radians(self.yaw_deg)), math.sin(math.radians(self.yaw_deg))
+        q = np.atleast_2d(np.asarray(p, dtype=np.float64))
+        x, y = q[:, 0], q[:, 1]
+        out = np.column_stack([c * x - s * y + self.position[0],
+                               s * x + c * y + self.position[1]])
+        return np.column_stack([out, q[:, 2]]) if q.shape[1] == 3 else out
+
+    def _yawed(self, v: np.typing.ArrayLike) -> np.typing.NDArray[np.float64]:
+        c, s = math.cos(math.radians(self.yaw_deg)), math.sin(math.radians(self.yaw_deg))
+        x, y, z = np.asarray(v, dtype=np.float64)
+        return np.array([c * x - s * y, s * x + c * y, z])
+
+
+ARTIFACT_KINDS: dict[str, type[ArtifactSpec]] = {}
+
+
+_Kind = TypeVar("_Kind", bound=type[ArtifactSpec])
+
+
+def artifact_kind(cls: _Kind) -> _Kind:
+    """Register an artifact class under its KIND (the scene's `kind = ...`)."""
+    ARTIFACT_KINDS[cls.KIND] = cls
+    return cls
+
+
+# faces of a box: vertex index = ix + 2·iy + 4·iz; (indices, outward normal, e1, e2)
+_BOX_FACES: tuple[tuple[tuple[int, ...], tuple[float, ...], tuple[float, ...],
+                        tuple[float, ...]], ...] = (
+    ((0, 2, 6, 4), (-1, 0, 0), (0, 1, 0), (0, 0, 1)),
+    ((1, 3, 7, 5), (1, 0, 0), (0, 1, 0), (0, 0, 1)),
+    ((0, 1, 5, 4), (0, -1, 0), (1, 0, 0), (0, 0, 1)),
+    ((2, 3, 7, 6), (0, 1, 0), (1, 0, 0), (0, 0, 1)),
+    ((0, 1, 3, 2), (0, 0, -1), (1, 0, 0), (0, 1, 0)),
+    ((4, 5, 7, 6), (0, 0, 1), (1, 0, 0), (0, 1, 0)),
+)
+
+
+class _Box(ArtifactSpec):
+    size: tuple[PositiveMm, PositiveMm, PositiveMm]  # x, y, z extent at angle 0, mm
+
+    def _corners(self) -> np.typing.NDArray[np.float64]:
+        sx, sy, sz = self.size
+        return np.array([[(ix - 0.5) * sx, (iy - 0.5) * sy, iz * sz]
+                         for iz in (0, 1) for iy in (0, 1) for ix in (0, 1)])
+
+    def footprint_mm(self) -> pg.Polygon:
+        return pg.hull(self._to_table(self._corners()[:4, :2]))
+
+    def body(self, place: Placement, material: Material, index: int, seed: int) -> Body:
+        verts = place.point(self._to_table(self._corners()))
+        faces = []
+        for n, (idx, normal, e1, e2) in enumerate(_BOX_FACES):
+            faces.append(Face(
+                indices=idx, normal=place.vector(self._yawed(normal)),
+                origin=verts[idx[0]], e1=place.vector(self._yawed(e1)),
+                e2=place.vector(self._yawed(e2)),
+                texture_offset_texels=face_offset_texels(seed, index, n)))
+        return ConvexPolyhedron(self.name, verts, tuple(faces), material)
+
+
+@artifact_kind
+class Cuboid(_Box):
+    """A steel block with sharp edges (the calibration artifact of the paper)."""
+
+    KIND: ClassVar[str] = "cuboid"
+    kind: Literal["cuboid"] = "cuboid"
+    name: str = Field(default="block", min_length=1)
+    size: tuple[PositiveMm, PositiveMm, PositiveMm] = (20.0, 40.0, 30.0)
+
+
+@artifact_kind
+class GaugeBlock(_Box):
+    """A rectangular gauge block lying flat, its measuring faces ⟂ table x at yaw 0."""
+
+    KIND: ClassVar[str] = "gauge_block"
+    kind: Literal["gauge_block"] = "gauge_block"
+    name: str = Field(default="gauge", min_length=1)
+    size: tuple[PositiveMm, PositiveMm, PositiveMm] = (80.0, 35.0, 9.0)
+    texture_rms: float = Field(default=0.015, ge=0.0, le=0.3)  # lapped: finer than ground
+
+
+@artifact_kind
+class Pin(ArtifactSpec):
+    """A vertical cylinder (a pin), standing on its base."""
+
+    KIND: ClassVar[str] = "cylinder"
+    kind: Literal["cylinder"] = "cylinder"
+    name: str = Field(default="pin", min_length=1)
+    size: tuple[PositiveMm, PositiveMm] = (2.0, 25.0)  # diameter, height, mm
+
+    def footprint_mm(self) -> pg.Polygon:
+        phi = np.linspace(0.0, 2.0 * np.pi, _FOOTPRINT_SAMPLES, endpoint=False)
+        # circumscribed polygon, so a true overlap is never missed
+        r = 0.5 * self.size[0] / math.cos(math.pi / _FOOTPRINT_SAMPLES)
+        ring = np.column_stack([r * np.cos(phi), r * np.sin(phi)])
+        return pg.hull(self._to_table(ring))
+
+    def body(self, place: Placement, material: Material, index: int, seed: int) -> Body:
+        base = place.point(self._to_table([0.0, 0.0, 0.0]))[0]
+        return Cylinder(
+            name=self.name, base=base, axis=place.vector([0.0, 0.0, 1.0]),
+            radius_mm=0.5 * self.size[0], height_mm=self.size[1],
+            reference=place.vector(self._yawed((1.0, 0.0, 0.0))), material=material)

@@ -1,0 +1,384 @@
+"""Solids in the machine frame at one table angle, as the renderer sees them.
+
+A body answers three questions for a camera view: its silhouette (a convex polygon in
+pixels), where a ray first meets it (for occlusion between bodies), and its visible surface
+cut into patches of one blur each (`Patch`), each able to shade its own pixels.
+Two shapes cover the artifacts so far: convex polyhedra (blocks, gauge blocks) and right
+circular cylinders (pins, the table itself).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from rotcal.drivers.virtual import polygons as pg
+from rotcal.drivers.virtual.coverage import Roi, bounding_roi
+from rotcal.drivers.virtual.optics import Blur, View
+from rotcal.drivers.virtual.texture import TEXEL_MM, TILE_TEXELS
+
+Vec = npt.NDArray[np.float64]
+Image = npt.NDArray[np.float32]
+_FACING_EPS = 1e-9  # |n_x| below this: a face seen exactly edge-on
+_HALF_GRID_TEXELS = 1.5  # texture sampled on a half grid when a pixel spans ≤ this many
+_GRAZING = 0.02  # a face turned further than this (cos) shows its texture foreshortened
+# ≥ 50×, far below a pixel: it is rendered at its mean brightness
+
+
+@dataclass(frozen=True)
+class Lighting:
+    """Light levels as fractions of the sensor's full well at the set exposure."""
+
+    coaxial: float  # through-the-lens light, returned by faces turned toward the camera
+    diffuse: float  # ring light, returned by every surface
+    backlight: float  # behind the scene: what the camera sees past the artifacts
+    coaxial_exponent: float  # lobe of the coaxial return: albedo·coaxial·cos^p
+
+    def radiance(self, albedo: float, facing: npt.ArrayLike) -> npt.NDArray[np.floating[Any]]:
+        """Radiance of a surface whose normal makes cos = `facing` with −X (its precision)."""
+        c = np.clip(np.asarray(facing), 0.0, 1.0)
+        return np.asarray(albedo * (self.diffuse + self.coaxial * c ** self.coaxial_exponent))
+
+
+@dataclass(frozen=True)
+class Material:
+    albedo: float
+    texture_rms: float  # relative RMS of the machined texture (0: none)
+    texture_tile: npt.NDArray[np.float32] | None
+
+
+Shader = Callable[[Roi], Image]
+
+
+@dataclass(frozen=True)
+class Patch:
+    """A convex piece of visible surface, in pixels, blurred as if at `depth_mm` (x)."""
+
+    polygon: pg.Polygon
+    depth_mm: float
+    shade: Shader
+    weight: Shader | None = None  # share of the surface's light in this patch (None: all)
+
+
+class Body(Protocol):
+    @property
+    def name(self) -> str: ...
+
+    def silhouette(self, view: View) -> pg.Polygon: ...
+
+    def first_hit(self, view: View, point_px: Vec) -> float | None:
+        """x (mm) where the ray through a pixel point first meets the body, or None."""
+        ...
+
+    def patches(self, view: View, blur: Blur, lighting: Lighting) -> list[Patch]: ...
+
+
+def _roi_grid(roi: Roi) -> tuple[Vec, Vec]:
+    u = np.arange(roi.u0, roi.u1, dtype=np.float64)
+    v = np.arange(roi.v0, roi.v1, dtype=np.float64)
+    return u[np.newaxis, :], v[:, np.newaxis]
+
+
+def _textured(base: npt.ArrayLike, material: Material, roi: Roi,
+              sample: Callable[[Image], Image]) -> Image:
+    """base · (1 + rms·T), with T = sample(tile) the texture over the ROI."""
+    out = np.broadcast_to(np.asarray(base, dtype=np.float32), roi.shape).astype(np.float32)
+    if material.texture_rms == 0.0 or material.texture_tile is None:
+        return out
+    out *= 1.0 + np.float32(material.texture_rms) * sample(material.texture_tile)
+    return out
+
+
+def _wrapped(s_mm: Vec) -> Image:
+    """Texel coordinates of face coordinates, folded into one tile (remap needs < 2^15)."""
+    x = (s_mm * (1.0 / TEXEL_MM)).astype(np.float32)
+    x -= np.float32(TILE_TEXELS) * np.floor(x * np.float32(1.0 / TILE_TEXELS))
+    return x
+
+
+def _warp_texture(tile: Image, affine: Vec, rows: int, cols: int, half_grid: bool) -> Image:
+    """Sample the tile at pixel (c, r) ↦ affine · (c, r, 1), on a half grid if asked.
+
+    The texture has no detail finer than ~2 px (its spectrum is < 0.3 % at the half grid's
+    Nyquist limit) and the lens blurs away finer still, so samples at every other pixel,
+    interpolated back, hold it; cv2.resize puts half-grid sample j at full pixel 2j + ½.
+    """
+    if not half_grid:
+        return np.asarray(cv2.warpAffine(tile, affine, (cols, rows),
+                                         flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                         borderMode=cv2.BORDER_WRAP))
+    hc, wc = -(-rows // 2), -(-cols // 2)
+    half = affine @ np.array([[2.0, 0.0, 0.5], [0.0, 2.0, 0.5], [0.0, 0.0, 1.0]])
+    coarse = cv2.warpAffine(tile, half, (wc, hc), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                            borderMode=cv2.BORDER_WRAP)
+    fine = cv2.resize(coarse, (2 * wc, 2 * hc), interpolation=cv2.INTER_LINEAR)
+    return np.asarray(fine[:rows, :cols])
+
+
+def _strip(poly: pg.Polygon, gradient: Vec, lo: float, hi: float) -> pg.Polygon:
+    """The part of a convex polygon where lo ≤ gradient · (u, v, 1) ≤ hi (±inf: open)."""
+    normal = (float(gradient[0]), float(gradient[1]))
+    if hi < math.inf:
+        poly = pg.clip_halfplane(poly, normal, hi - float(gradient[2]))
+    if lo > -math.inf:
+        poly = pg.clip_halfplane(poly, (-normal[0], -normal[1]), float(gradient[2]) - lo)
+    return poly
+
+
+def blended_patches(whole: pg.Polygon, levels: list[float], focus_x: float, shade: Shader,
+                    defocus_px: Callable[[Vec, Vec], Vec],
+                    support: Callable[[float, float], list[pg.Polygon]]) -> list[Patch]:
+    """Patches of a surface whose defocus varies: one per blur level, with hat weights.
+
+    Level i is blurred as at `levels[i]` and weighted by the hat that is 1 there and falls
+    to 0 at its neighbours, so the weights add up to 1 everywhere on the surface and no
+    seam shows between levels. `defocus_px(u, v)` is the surface's defocus at pixels and
+    `support(lo, hi)` the convex pieces of it whose defocus lies in lo..hi.
+    """
+    if len(levels) == 1:
+        return [Patch(whole, focus_x + levels[0], shade)]
+    out: list[Patch] = []
+    for i, level in enumerate(levels):
+        lo = levels[i - 1] if i > 0 else -math.inf
+        hi = levels[i + 1] if i + 1 < len(levels) else math.inf
+        hat = np.zeros(len(levels))
+        hat[i] = 1.0
+
+        def weight(roi: Roi, hat: Vec = hat) -> Image:
+            u, v = _roi_grid(roi)
+            d = np.broadcast_to(defocus_px(u, v), roi.shape)
+            return np.interp(d.ravel(), levels, hat).astype(np.float32).reshape(roi.shape)
+
+        out += [Patch(p, focus_x + level, shade, weight)
+                for p in support(lo, hi) if not pg.is_empty(p)]
+    return out
+
+
+@dataclass(frozen=True)
+class Face:
+    """A planar face: vertex indices (either winding), outward normal, texture frame."""
+
+    indices: tuple[int, ...]
+    normal: Vec
+    origin: Vec  # texture frame: s1 along e1 (the marks), s2 along e2
+    e1: Vec
+    e2: Vec
+    texture_offset_texels: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class ConvexPolyhedron:
+    name: str
+    vertices: Vec  # (n, 3) machine frame, mm
+    faces: tuple[Face, ...]
+    material: Material
+
+    def silhouette(self, view: View) -> pg.Polygon:
+        return pg.hull(view.to_px(self.vertices[:, 1], self.vertices[:, 2]))
+
+    def first_hit(self, view: View, point_px: Vec) -> float | None:
+        y, z = view.plane_affine() @ np.array([point_px[0], point_px[1], 1.0])
+        enter, leave = -math.inf, math.inf
+        for f in self.faces:
+            n = f.normal
+            rhs = float(n @ self.vertices[f.indices[0]]) - n[1] * y - n[2] * z
+            if n[0] < -_FACING_EPS:
+                enter = max(enter, rhs / n[0])
+            elif n[0] > _FACING_EPS:
+                leave = min(leave, rhs / n[0])
+            elif rhs < 0.0:
+                return None
+        return enter if enter <= leave else None
+
+    def patches(self, view: View, blur: Blur, lighting: Lighting) -> list[Patch]:
+        plane = view.plane_affine()  # (y, z) = plane · (u, v, 1)
+        focus_x = view.focus_mm[0]
+        out: list[Patch] = []
+        for f in self.faces:
+            n = f.normal
+            if n[0] >= -_FACING_EPS:
+                continue
+            corners = self.vertices[list(f.indices)]
+            poly = pg.ccw(view.to_px(corners[:, 1], corners[:, 2]))
+            if pg.is_empty(poly):
+                continue
+            c = float(n @ corners[0])
+            # x on the face is affine in (u, v): x = depth · (u, v, 1)
+            depth = (np.array([0.0, 0.0, c]) - n[1] * plane[0] - n[2] * plane[1]) / n[0]
+            out += self._face_patches(f, poly, depth, plane, focus_x, blur, lighting)
+        return out
+
+    def _face_patches(self, f: Face, poly: pg.Polygon, depth: Vec, plane: Vec, focus_x: float,
+                      blur: Blur, lighting: Lighting) -> list[Patch]:
+        defocus = poly @ depth[:2] + depth[2] - focus_x
+        levels = blur.levels(float(defocus.min()), float(defocus.max()))
+        gradient = depth - np.array([0.0, 0.0, focus_x])  # defocus = gradient · (u, v, 1)
+        rows3 = np.vstack([depth, plane])  # (x, y, z) = rows3 · (u, v, 1)
+        s1 = f.e1 @ rows3 - np.array([0.0, 0.0, f.e1 @ f.origin])
+        s2 = f.e2 @ rows3 - np.array([0.0, 0.0, f.e2 @ f.origin])
+        texel = np.vstack([s1, s2]) / TEXEL_MM
+        texel[:, 2] += np.array(f.texture_offset_texels)
+        base = float(lighting.radiance(self.material.albedo, -f.normal[0]))
+        material = self.material
+        if -f.normal[0] < _GRAZING:
+            material = Material(material.albedo, 0.0, None)
+
+        def shade(roi: Roi) -> Image:
+            m = texel.copy()
+            m[:, 2] += m[:, 0] * roi.u0 + m[:, 1] * roi.v0
+            m[:, 2] = np.mod(m[:, 2], TILE_TEXELS)
+            # a pixel spanning ≲ 1.5 texels: the half grid holds the texture
+            half_grid = abs(m[0, 0]) + abs(m[0, 1]) <= _HALF_GRID_TEXELS
+            rows, cols = roi.shape
+            return _textured(base, material, roi,
+                             lambda t: _warp_texture(t, m, rows, cols, half_grid))
+
+        return blended_patches(
+            poly, levels, focus_x, shade,
+            lambda u, v: gradient[0] * u + gradient[1] * v + gradient[2],
+            lambda lo, hi: [_strip(poly, gradient, lo, hi)])
+
+
+def _perpendicular_frame(axis: Vec) -> tuple[Vec, Vec]:
+    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    m1 = helper - (helper @ axis) * axis
+    m1 /= np.linalg.norm(m1)
+    return m1, np.cross(axis, m1)
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """A right circular cylinder: base centre, unit axis, radius, height (mm)."""
+
+    name: str
+    base: Vec
+    axis: Vec
+    radius_mm: float
+    height_mm: float
+    reference: Vec  # unit, ⟂ axis: azimuth 0 of the texture (turns with the table)
+    material: Material
+    rim_samples: int = 360
+
+    def silhouette(self, view: View) -> pg.Polygon:
+        m1, m2 = _perpendicular_frame(self.axis)
+        w = np.array([-self.axis[2], self.axis[1]])  # ⟂ the projected axis, in (y, z)
+        tangent = math.atan2(float(w @ m2[1:]), float(w @ m1[1:]))
+        phi = np.concatenate([np.linspace(0.0, 2 * np.pi, self.rim_samples, endpoint=False),
+                              [tangent, tangent + np.pi]])
+        ring = self.radius_mm * (np.cos(phi)[:, None] * m1 + np.sin(phi)[:, None] * m2)
+        pts = np.vstack([self.base + ring, self.base + self.height_mm * self.axis + ring])
+        return pg.hull(view.to_px(pts[:, 1], pts[:, 2]))
+
+    def _hits(self, wy: Vec, wz: Vec, wx: float) -> tuple[Vec, Vec, Vec, Vec]:
+        """(x − base x, cos toward −X, s1, s2) of the first hit along +X of the rays from
+        (base x + wx, base y + wy, base z + wz); clamped to the rim where a ray misses.
+
+        Works in the arrays' own precision (float32 for images: 10 nm over 100 mm).
+        """
+        a = [float(q) for q in self.axis]
+        r = self.radius_mm
+        wa = wx * a[0] + wy * a[1] + wz * a[2]
+        sx, sy, sz = wx - wa * a[0], wy - wa * a[1], wz - wa * a[2]
+        qx, qy, qz = 1.0 - a[0] * a[0], -a[0] * a[1], -a[0] * a[2]
+        qa = qx * qx + qy * qy + qz * qz
+        qb = 2.0 * (qx * sx + qy * sy + qz * sz)
+        qc = sx * sx + sy * sy + sz * sz - r * r
+        t_side = (-qb - np.sqrt(np.maximum(qb * qb - 4.0 * qa * qc, 0.0))) / (2.0 * qa)
+        if abs(a[0]) > _FACING_EPS:
+            # entering through the bottom cap (axis leaning away) or the top (leaning toward)
+            t_cap = (self.height_mm - wa) / a[0] if a[0] < 0 else (0.0 - wa) / a[0]
+        else:
+            t_cap = np.full_like(t_side, -math.inf)
+        cap = t_cap > t_side
+        t = np.where(cap, t_cap, t_side)
+        px, py, pz = wx + t, wy, wz
+        axial = px * a[0] + py * a[1] + pz * a[2]
+        rx, ry, rz = px - axial * a[0], py - axial * a[1], pz - axial * a[2]
+        facing = np.where(cap, abs(a[0]), -rx / r)
+        ref = [float(q) for q in self.reference]
+        side = [float(q) for q in np.cross(self.axis, self.reference)]
+        phi = np.arctan2(rx * side[0] + ry * side[1] + rz * side[2],
+                         rx * ref[0] + ry * ref[1] + rz * ref[2])
+        return wx + t, facing, r * phi, axial
+
+    def first_hit(self, view: View, point_px: Vec) -> float | None:
+        y, z = view.plane_affine() @ np.array([point_px[0], point_px[1], 1.0])
+        c = self.base
+        wx = view.focus_mm[0] - float(c[0])
+        x, _, _, axial = self._hits(np.array([y - c[1]]), np.array([z - c[2]]), wx)
+        if not (-1e-9 <= axial[0] <= self.height_mm + 1e-9):
+            return None
+        return float(c[0] + x[0])
+
+    def patches(self, view: View, blur: Blur, lighting: Lighting) -> list[Patch]:
+        sil = self.silhouette(view)
+        if pg.is_empty(sil):
+            return []
+        plane = view.plane_affine()
+        w = np.array([-self.axis[2], self.axis[1]])
+        w /= np.linalg.norm(w)
+        # signed distance across the projected axis, mm: rho = grad · (u, v, 1)
+        grad = w @ plane - np.array([0.0, 0.0, w @ self.base[1:]])
+        r = self.radius_mm
+        mid = self.base + 0.5 * self.height_mm * self.axis
+        near = mid[0] - view.focus_mm[0]  # defocus of the rim, where the surface is edge-on
+        levels = blur.levels(near - r, near)
+        focus_x = view.focus_mm[0]
+        cache: dict[str, tuple[Roi, Image]] = {}
+        # every patch's pixels lie within the blur's widest reach of the image
+        reach = math.ceil(4.0 * blur.max_sigma_mm / view.pixel_mm) + 2
+        sil_box = bounding_roi(sil)
+        box = Roi(max(sil_box.u0, -reach), max(sil_box.v0, -reach),
+                  min(sil_box.u1, view.width_px + reach), min(sil_box.v1, view.height_px + reach))
+
+        def shade(roi: Roi) -> Image:
+            """Shaded once per view on the visible box, then cut to each patch's ROI."""
+            if "all" not in cache:
+                cache["all"] = (box, self._shade(plane, focus_x, lighting, box))
+            if not (box.u0 <= roi.u0 and box.v0 <= roi.v0 and roi.u1 <= box.u1
+                    and roi.v1 <= box.v1):
+                return self._shade(plane, focus_x, lighting, roi)
+            image = cache["all"][1]
+            cut: Image = image[roi.v0 - box.v0:roi.v1 - box.v0, roi.u0 - box.u0:roi.u1 - box.u0]
+            return cut
+
+        def rho_of(defocus: float) -> float:  # |rho| where the front surface has a defocus
+            if defocus <= near - r:
+                return 0.0
+            return math.sqrt(r * r - (near - defocus) ** 2) if defocus < near else math.inf
+
+        def support(lo: float, hi: float) -> list[pg.Polygon]:
+            a, b = rho_of(lo), rho_of(hi)
+            if a == 0.0:
+                return [_strip(sil, grad, -b, b)]
+            return [_strip(sil, grad, a, b), _strip(sil, grad, -b, -a)]
+
+        def defocus_px(u: Vec, v: Vec) -> Vec:
+            rho = np.minimum(np.abs(grad[0] * u + grad[1] * v + grad[2]), r)
+            out: Vec = near - np.sqrt(r * r - rho * rho)
+            return out
+
+        return blended_patches(sil, levels, focus_x, shade, defocus_px, support)
+
+    def _shade(self, plane: Vec, focus_x: float, lighting: Lighting, roi: Roi) -> Image:
+        u, v = _roi_grid(roi)
+        c = self.base
+        # offsets from the base, formed in float64 along each axis, then float32 images
+        wy = ((plane[0, 0] * u + (plane[0, 2] - c[1])).astype(np.float32)
+              + (plane[0, 1] * v).astype(np.float32))
+        wz = ((plane[1, 0] * u + (plane[1, 2] - c[2])).astype(np.float32)
+              + (plane[1, 1] * v).astype(np.float32))
+        _, facing, s1, s2 = self._hits(wy, wz, focus_x - float(c[0]))
+        base = lighting.radiance(self.material.albedo, facing)
+
+        def sample(t: Image) -> Image:
+            return np.asarray(cv2.remap(t, _wrapped(s1), _wrapped(s2), cv2.INTER_LINEAR,
+                                        borderMode=cv2.BORDER_WRAP))
+
+        return _textured(base, self.material, roi, sample)

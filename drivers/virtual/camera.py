@@ -1,0 +1,133 @@
+"""The image probe: telecentric optics, a global-shutter sensor, shot and read noise.
+
+The camera renders the world as seen from the true focal point (where the axes truly
+stand) at the true table angle, through the true pixel size and roll (nominal ones plus
+the mounting and magnification tolerances, drawn once from the seed), then turns radiance
+into counts: electrons = radiance × full well; noise σ = √(electrons + read noise²) (shot
+noise in its Gaussian limit, fine above a few electrons); counts = electrons scaled to the
+bit depth, rounded and clipped. The frame carries the scale readings, not the truth.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from statistics import NormalDist
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from rotcal.drivers.virtual.axes import VirtualAxes
+from rotcal.drivers.virtual.bodies import Lighting
+from rotcal.drivers.virtual.optics import Blur, View
+from rotcal.drivers.virtual.render import render
+from rotcal.drivers.virtual.rng import stream
+from rotcal.drivers.virtual.scene import CameraSpec, ErrorSpec
+from rotcal.drivers.virtual.table import VirtualTable
+from rotcal.drivers.virtual.timing import Clock
+from rotcal.drivers.virtual.world import World
+from rotcal.machine import AXIS_NAMES, Frame
+
+
+# Standard normal deviates by inverse-CDF lookup from 16-bit uniforms: 5× faster than
+# numpy's generator on a full frame; the tails stop at ±4.3σ, harmless for pixel noise.
+@lru_cache(maxsize=1)
+def _normal_table() -> npt.NDArray[np.float32]:
+    inv = NormalDist().inv_cdf
+    return np.array([inv((i + 0.5) / 2 ** 16) for i in range(2 ** 16)], dtype=np.float32)
+
+
+def normal_deviates(rng: np.random.Generator, shape: tuple[int, ...]
+                    ) -> npt.NDArray[np.float32]:
+    table = _normal_table()
+    out: npt.NDArray[np.float32] = table[rng.integers(0, 2 ** 16, size=shape, dtype=np.uint16)]
+    return out
+
+
+@dataclass(frozen=True)
+class Optics:
+    """The camera's true optics (hidden) beside its nominal pixel size (public)."""
+
+    width_px: int
+    height_px: int
+    nominal_pixel_mm: float
+    true_pixel_mm: float
+    roll_rad: float
+    blur: Blur
+
+    @classmethod
+    def build(cls, spec: CameraSpec, errors: ErrorSpec, decimation: int, seed: int) -> Optics:
+        rng = stream(seed, "optics")
+        scale = float(rng.uniform(-1, 1)) * errors.pixel_size_tolerance
+        roll = math.radians(float(rng.uniform(-1, 1)) * errors.camera_roll_deg)
+        if not errors.enabled:
+            scale, roll = 0.0, 0.0
+        k = spec.pixel_size * decimation
+        return cls(spec.width_px // decimation, spec.height_px // decimation, k,
+                   k * (1.0 + scale), roll,
+                   Blur(spec.numerical_aperture, spec.wavelength, spec.max_blur))
+
+
+class VirtualCamera:
+    """Implements rotcal.machine.Camera."""
+
+    def __init__(self, spec: CameraSpec, optics: Optics, errors: ErrorSpec, world: World,
+                 lighting: Lighting, axes: VirtualAxes, table: VirtualTable, clock: Clock,
+                 seed: int) -> None:
+        self._spec = spec
+        self._optics = optics
+        self._world = world
+        self._lighting = lighting
+        self._axes = axes
+        self._table = table
+        self._clock = clock
+        self._noise = errors.enabled and errors.pixel_noise
+        self._rng = stream(seed, "pixels")
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self._optics.height_px, self._optics.width_px)
+
+    @property
+    def pixel_size_mm(self) -> float:
+        return self._optics.nominal_pixel_mm
+
+    @property
+    def bit_depth(self) -> int:
+        return self._spec.bit_depth
+
+    def capture_time_s(self) -> float:
+        return self._spec.exposure_s + self._spec.transfer_s
+
+    def _radiance(self) -> npt.NDArray[np.float32]:
+        """The noise-free image, fractions of full well."""
+        o = self._optics
+        x, y, z = self._axes._true_position_mm()
+        view = View((float(x), float(y), float(z)), o.true_pixel_mm, o.roll_rad,
+                    o.width_px, o.height_px)
+        bodies = self._world.bodies(self._table._true_angle_deg())
+        return render(bodies, view, o.blur, self._lighting)
+
+    def capture(self) -> Frame:
+        spec = self._spec
+        full = float(2 ** spec.bit_depth - 1)
+        gain = np.float32(full / spec.full_well_e)  # counts per electron
+        counts = self._radiance()
+        counts *= np.float32(full)
+        if self._noise:
+            # σ² in counts² = shot (electrons) + read noise², scaled by gain²
+            sigma = np.maximum(counts, 0.0)
+            sigma *= gain
+            sigma += np.float32((spec.read_noise_e * gain) ** 2)
+            np.sqrt(sigma, out=sigma)
+            sigma *= normal_deviates(self._rng, counts.shape)
+            counts += sigma
+        np.rint(counts, out=counts)
+        np.clip(counts, 0.0, full, out=counts)
+        dtype: Any = np.uint8 if spec.bit_depth == 8 else np.uint16
+        self._clock.advance(self.capture_time_s())
+        return Frame(pixels=counts.astype(dtype), bit_depth=spec.bit_depth,
+                     readings_mm={n: self._axes.read(n) for n in AXIS_NAMES},
+                     table_deg=self._table.read_angle())

@@ -1,0 +1,87 @@
+"""Exact pixel-area coverage of a polygon (signed-area accumulation, as font rasterisers do).
+
+Each polygon edge is cut where it crosses a pixel boundary; every piece lies in one pixel
+and adds its signed height times the part of that pixel to its right, and its full height
+to every pixel further right (a running sum along the row). The result is the exact area
+of polygon ∩ pixel for every pixel, so a straight silhouette edge is placed to floating
+point precision, not to a supersampling grid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from rotcal.drivers.virtual.polygons import Polygon
+
+
+@dataclass(frozen=True)
+class Roi:
+    """Pixels u0 ≤ u < u1, v0 ≤ v < v1 of a (possibly padded) image grid."""
+
+    u0: int
+    v0: int
+    u1: int
+    v1: int
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.v1 - self.v0, self.u1 - self.u0)
+
+
+def bounding_roi(poly: Polygon) -> Roi:
+    """The smallest pixel block holding every pixel the polygon touches."""
+    lo = np.floor(poly.min(axis=0) + 0.5).astype(int) - 1
+    hi = np.floor(poly.max(axis=0) + 0.5).astype(int) + 2
+    return Roi(int(lo[0]), int(lo[1]), int(hi[0]), int(hi[1]))
+
+
+def _crossings(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]
+               ) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.float64]]:
+    """(edge index, t) for every integer that the coordinate crosses between a and b."""
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    first = np.floor(lo) + 1.0
+    count = np.maximum(np.ceil(hi) - first, 0.0).astype(np.intp)
+    edge = np.repeat(np.arange(len(a)), count)
+    starts = np.cumsum(count) - count
+    k = first[edge] + (np.arange(edge.size) - starts[edge])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (k - a[edge]) / (b[edge] - a[edge])
+    return edge, t
+
+
+def coverage(poly: Polygon, roi: Roi) -> npt.NDArray[np.float32]:
+    """Fraction of each pixel of `roi` covered by the polygon (pixel centres at integers)."""
+    rows, cols = roi.shape
+    # cell coordinates: pixel (u, v) spans [u - u0, u - u0 + 1) × [v - v0, v - v0 + 1)
+    p = poly - np.array([roi.u0 - 0.5, roi.v0 - 0.5])
+    x0, y0 = p[:, 0], p[:, 1]
+    x1, y1 = np.roll(x0, -1), np.roll(y0, -1)
+    n = len(p)
+    ex, tx = _crossings(x0, x1)
+    ey, ty = _crossings(y0, y1)
+    edge = np.concatenate([np.arange(n), np.arange(n), ex, ey])
+    t = np.concatenate([np.zeros(n), np.ones(n), tx, ty])
+    order = np.lexsort((t, edge))
+    edge, t = edge[order], t[order]
+    same = edge[1:] == edge[:-1]
+    e = edge[1:][same]
+    ta, tb = t[:-1][same], t[1:][same]
+    dx, dy = x1 - x0, y1 - y0
+    xa, xb = x0[e] + ta * dx[e], x0[e] + tb * dx[e]
+    ya, yb = y0[e] + ta * dy[e], y0[e] + tb * dy[e]
+    h = yb - ya
+    xm, ym = 0.5 * (xa + xb), 0.5 * (ya + yb)
+    j = np.clip(np.floor(xm), 0, cols).astype(np.intp)
+    i = np.clip(np.floor(ym), 0, rows - 1).astype(np.intp)
+    frac = np.clip(xm - j, 0.0, 1.0)
+    width = cols + 2
+    flat = np.concatenate([i * width + j, i * width + j + 1])
+    weights = np.concatenate([h * (1.0 - frac), h * frac])
+    acc = np.bincount(flat, weights=weights, minlength=rows * width).reshape(rows, width)
+    # running sums in float32: ≤ 1e-6 of a pixel off over a 2048-px row
+    cov = np.cumsum(acc[:, :cols].astype(np.float32), axis=1)
+    np.abs(cov, out=cov)
+    return np.minimum(cov, np.float32(1.0), out=cov)

@@ -1,0 +1,129 @@
+"""Render what the camera sees: the first surface along each pixel's ray, blurred by depth.
+
+Image formation, per patch of visible surface (a convex polygon of one blur):
+    I = B + Σ_patches G_σ(patch) * [ coverage · (L_patch − B) ]
+with B the backlight, L the patch's shaded radiance, coverage the exact area fraction of
+each pixel (coverage.py) and G_σ the lens's Gaussian blur at the patch's own distance from
+the focal plane (optics.py). Writing each patch as (L − B) means a surface hides the
+backlight with its own blur, so a silhouette's 50 % level stays on the geometric edge.
+Occlusion: where two bodies' silhouettes overlap, the nearer one (tested by a ray at a point
+of the overlap; bodies are convex and disjoint, so one test holds for the whole overlap) is
+cut out of the farther one's patches. Only the part of each patch that can reach the sensor
+through its blur is rasterised.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from rotcal.drivers.virtual import polygons as pg
+from rotcal.drivers.virtual.bodies import Body, Lighting
+from rotcal.drivers.virtual.coverage import Roi, bounding_roi, coverage
+from rotcal.drivers.virtual.optics import Blur, View, gaussian_kernel
+
+_COARSE_SIGMA_PX = 4.0  # blurs wider than 2× this run on a coarser grid
+
+
+def _occluders(bodies: list[Body], sils: list[pg.Polygon], view: View) -> list[list[pg.Polygon]]:
+    """For each body, the silhouettes of the bodies in front of it."""
+    front: list[list[pg.Polygon]] = [[] for _ in bodies]
+    for i in range(len(bodies)):
+        for j in range(i + 1, len(bodies)):
+            if pg.is_empty(sils[i]) or pg.is_empty(sils[j]):
+                continue
+            overlap = pg.intersect(sils[i], sils[j])
+            if pg.is_empty(overlap):
+                continue
+            point = pg.centroid(overlap)
+            xi, xj = bodies[i].first_hit(view, point), bodies[j].first_hit(view, point)
+            if xi is None or xj is None:
+                continue
+            if xi <= xj:
+                front[j].append(sils[i])
+            else:
+                front[i].append(sils[j])
+    return front
+
+
+def render(bodies: list[Body], view: View, blur: Blur, lighting: Lighting
+           ) -> npt.NDArray[np.float32]:
+    """Radiance image (rows, columns), as fractions of full well, noise-free."""
+    h, w = view.height_px, view.width_px
+    image = np.full((h, w), lighting.backlight, dtype=np.float32)
+    sils = [b.silhouette(view) for b in bodies]
+    front = _occluders(bodies, sils, view)
+    for body, sil, hiding in zip(bodies, sils, front, strict=True):
+        if pg.is_empty(sil):
+            continue
+        for patch in body.patches(view, blur, lighting):
+            sigma_px = blur.sigma_mm(patch.depth_mm - view.focus_mm[0]) / view.pixel_mm
+            reach = blur_radius_px(sigma_px) + 1.0
+            poly = pg.clip_rect(patch.polygon, -reach, -reach, w - 1 + reach, h - 1 + reach)
+            if pg.is_empty(poly):
+                continue
+            pieces = [p for p in pg.subtract_all(poly, hiding) if not pg.is_empty(p)]
+            if not pieces:
+                continue
+            roi = _union_roi([bounding_roi(p) for p in pieces])
+            cov = coverage(pieces[0], roi)
+            for p in pieces[1:]:
+                cov += coverage(p, roi)
+            layer = cov * (patch.shade(roi) - np.float32(lighting.backlight))
+            if patch.weight is not None:
+                layer *= patch.weight(roi)
+            _add_blurred(image, layer, roi, sigma_px)
+    return image
+
+
+def _union_roi(rois: list[Roi]) -> Roi:
+    return Roi(min(r.u0 for r in rois), min(r.v0 for r in rois),
+               max(r.u1 for r in rois), max(r.v1 for r in rois))
+
+
+def _blurred(layer: npt.NDArray[np.float32], sigma_px: float, pad: int
+             ) -> npt.NDArray[np.float32]:
+    """The layer, padded by `pad` on every side, blurred by a Gaussian of `sigma_px`.
+
+    Wide blurs (far from focus) are done on a coarser grid: average f×f blocks, blur by the
+    remaining width, interpolate back. This keeps the flux, and the extra spread of the
+    block average (f²/12) and of the linear interpolation (f²/6) is taken off the blur.
+    """
+    padded = cv2.copyMakeBorder(layer, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0.0)
+    f = int(sigma_px // _COARSE_SIGMA_PX)
+    if f < 2:
+        kernel = gaussian_kernel(sigma_px)
+        return np.asarray(cv2.sepFilter2D(padded, cv2.CV_32F, kernel, kernel,
+                                          borderType=cv2.BORDER_CONSTANT))
+    h, w = padded.shape
+    hc, wc = -(-h // f), -(-w // f)
+    grid = cv2.copyMakeBorder(padded, 0, hc * f - h, 0, wc * f - w, cv2.BORDER_CONSTANT,
+                              value=0.0)
+    coarse = cv2.resize(grid, (wc, hc), interpolation=cv2.INTER_AREA)
+    kernel = gaussian_kernel(math.sqrt(sigma_px ** 2 - f * f / 4.0) / f)
+    coarse = cv2.sepFilter2D(coarse, cv2.CV_32F, kernel, kernel,
+                             borderType=cv2.BORDER_CONSTANT)
+    fine = cv2.resize(coarse, (wc * f, hc * f), interpolation=cv2.INTER_LINEAR)
+    return np.asarray(fine[:h, :w])
+
+
+def _add_blurred(image: npt.NDArray[np.float32], layer: npt.NDArray[np.float32], roi: Roi,
+                 sigma_px: float) -> None:
+    """Blur `layer` (laid on `roi`) and add the part that falls on the image."""
+    r = blur_radius_px(sigma_px)
+    blurred = _blurred(layer, sigma_px, r)
+    u0, v0 = roi.u0 - r, roi.v0 - r  # image position of blurred[0, 0]
+    h, w = image.shape
+    a0, b0 = max(u0, 0), max(v0, 0)
+    a1, b1 = min(u0 + blurred.shape[1], w), min(v0 + blurred.shape[0], h)
+    if a1 <= a0 or b1 <= b0:
+        return
+    image[b0:b1, a0:a1] += blurred[b0 - v0:b1 - v0, a0 - u0:a1 - u0]
+
+
+def blur_radius_px(sigma_px: float) -> int:
+    """How far a blur of `sigma_px` spreads light: 4σ (the rest is < 1e-4 of it)."""
+    return max(1, math.ceil(4.0 * sigma_px))

@@ -1,0 +1,49 @@
+"""The faint machined texture of steel faces: one periodic tile, shared by every face.
+
+A tile is white noise shaped in the Fourier domain by an anisotropic Gaussian (grinding
+marks: long along the mark direction, short across it), normalised to unit RMS; each face
+samples it at its own offset, through the affine map from pixels to face coordinates, so
+the texture is fixed to the face and turns with it. The tile is the same for every scene
+(a property of the material); where each face samples it follows from the scene's seed.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+import numpy.typing as npt
+
+_TILE_SEED = 0x7E7
+TEXEL_MM = 1.0e-3
+TILE_TEXELS = 2048  # period 2.048 mm, about one field of view
+MARK_LENGTH_MM = 30e-3  # correlation length along the grinding marks (assumption)
+MARK_WIDTH_MM = 2.5e-3  # across the marks (assumption)
+
+
+@lru_cache(maxsize=4)
+def tile(pixel_mm: float) -> npt.NDArray[np.float32]:
+    """The periodic texture tile as pixels of `pixel_mm` see it.
+
+    Rows run across the marks. The texture has unit RMS before the pixel's area is
+    integrated (a box of `pixel_mm`, applied as its sinc in the Fourier domain), so a
+    point sample of this tile is what a whole pixel collects.
+    """
+    rng = np.random.default_rng(_TILE_SEED)
+    noise = rng.standard_normal((TILE_TEXELS, TILE_TEXELS))
+    f = np.fft.fftfreq(TILE_TEXELS, d=TEXEL_MM)  # cycles per mm
+    fy, fx = np.meshgrid(f, f, indexing="ij")
+    two_pi = 2.0 * np.pi
+    spectrum = np.exp(-0.5 * ((two_pi * fx * MARK_LENGTH_MM) ** 2
+                              + (two_pi * fy * MARK_WIDTH_MM) ** 2))
+    spectrum /= np.sqrt(np.mean(spectrum ** 2))  # unit RMS before the pixel's box
+    spectrum *= np.sinc(fx * pixel_mm) * np.sinc(fy * pixel_mm)
+    shaped = np.fft.ifft2(np.fft.fft2(noise) * spectrum).real
+    return shaped.astype(np.float32)
+
+
+def face_offset_texels(seed: int, artifact_index: int, face_index: int) -> tuple[float, float]:
+    """Where in the tile a face starts, so faces do not share a visible pattern."""
+    rng = np.random.default_rng([seed, _TILE_SEED, artifact_index, face_index])
+    u, v = rng.uniform(0.0, TILE_TEXELS, size=2)
+    return float(u), float(v)

@@ -1,0 +1,5 @@
+import sys
+
+from rotcal.cli import main
+
+sys.exit(main())

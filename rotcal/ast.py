@@ -1,0 +1,299 @@
+"""The syntax tree of a measurement program: frozen pydantic nodes.
+
+Every node carries its source span, but spans are kept out of equality and hashing, so
+two programs that differ only in layout compare equal (the unparser relies on this).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class Span(BaseModel):
+    """Where a node stands in its file: 1-based lines and columns, end exclusive."""
+
+    model_config = ConfigDict(frozen=True)
+
+    file: str = "<text>"
+    line: int = 0
+    column: int = 0
+    end_line: int = 0
+    end_column: int = 0
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}:{self.column}"
+
+
+NO_SPAN = Span()
+
+
+class Node(BaseModel):
+    """Base of every node. Equality and hash look at the fields other than `span`."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    span: Span = Field(default=NO_SPAN, repr=False)
+
+    def _key(self) -> tuple[Any, ...]:
+        return tuple(getattr(self, name) for name in type(self).model_fields if name != "span")
+
+    def __eq__(self, other: object) -> bool:
+        return type(self) is type(other) and self._key() == other._key()  # type: ignore[attr-defined]
+
+    def __hash__(self) -> int:
+        return hash((type(self).__name__, self._key()))
+
+
+# ---------------------------------------------------------------- expressions
+
+
+class Expr(Node):
+    pass
+
+
+class Number(Expr):
+    value: float
+    unit: str | None = None  # as written: "mm", "um/px"; None for a plain number
+
+
+class String(Expr):
+    value: str
+
+
+class Bool(Expr):
+    value: bool
+
+
+class Name(Expr):
+    id: str
+
+
+class VectorExpr(Expr):
+    items: tuple[Expr, ...]
+
+
+class ListExpr(Expr):
+    items: tuple[Expr, ...]
+
+
+UnaryOp = Literal["-", "+", "not"]
+BinaryOp = Literal["+", "-", "*", "/", "^", "and", "or", "==", "!=", "<", "<=", ">", ">="]
+
+
+class Unary(Expr):
+    op: UnaryOp
+    operand: Expr
+
+
+class Binary(Expr):
+    op: BinaryOp
+    left: Expr
+    right: Expr
+
+
+class Attribute(Expr):
+    """`target.name`: a vector component or a field of a result."""
+
+    target: Expr
+    name: str
+
+
+class Index(Expr):
+    target: Expr
+    index: Expr
+
+
+class Call(Expr):
+    func: str
+    args: tuple[Expr, ...]
+
+
+class Reading(Expr):
+    """`reading X` (an axis's scale reading, mm) or `reading table` (the angle, deg)."""
+
+    axis: Literal["X", "Y", "Z", "table"]
+
+
+class AroundHere(Node):
+    """`± HALF_WIDTH`: a span centred on the axis's reading when the statement starts."""
+
+    half_width: Expr
+
+
+class Between(Node):
+    low: Expr
+    high: Expr
+
+
+FocusSpan = AroundHere | Between
+Orientation = Literal["vertical", "horizontal"]
+Polarity = Literal["rising", "falling"]
+Axis = Literal["X", "Y", "Z"]
+
+
+class Focus(Expr):
+    """`focus along X within ± 0.5 mm`: ends at best focus; its value is that reading."""
+
+    axis: Axis
+    within: FocusSpan
+    region: Expr | None = None
+
+
+class Edge(Expr):
+    """`edge vertical [polarity rising] [in REGION]` on the last capture."""
+
+    orientation: Orientation
+    polarity: Polarity | None = None
+    region: Expr | None = None
+
+
+class Seek(Expr):
+    """`seek Y by STEP until edge vertical within TRAVEL`: its value is the edge found."""
+
+    axis: Axis
+    step: Expr
+    orientation: Orientation
+    polarity: Polarity | None = None
+    travel: Expr
+
+
+# ---------------------------------------------------------------- statements
+
+
+class Stmt(Node):
+    pass
+
+
+class ProgramHeader(Stmt):
+    name: str
+
+
+class Param(Stmt):
+    name: str
+    default: Expr
+    description: str | None = None
+
+
+class Include(Stmt):
+    path: str
+
+
+class Procedure(Stmt):
+    name: str
+    params: tuple[str, ...]
+    body: tuple[Stmt, ...]
+
+
+class Return(Stmt):
+    value: Expr | None = None
+
+
+class Assign(Stmt):
+    name: str
+    value: Expr
+
+
+class Append(Stmt):
+    name: str
+    value: Expr
+
+
+class MoveTarget(Node):
+    axis: Axis
+    mode: Literal["to", "by"]
+    value: Expr
+
+
+class Move(Stmt):
+    targets: tuple[MoveTarget, ...]
+
+
+class Rotate(Stmt):
+    mode: Literal["to", "by"]
+    value: Expr
+
+
+class Home(Stmt):
+    pass
+
+
+class Lock(Stmt):
+    axes: tuple[Axis, ...]
+
+
+class Unlock(Stmt):
+    axes: tuple[Axis, ...]
+
+
+class Capture(Stmt):
+    pass
+
+
+class ExprStmt(Stmt):
+    """A focus, a seek or a procedure call whose value is not kept."""
+
+    value: Expr
+
+
+class Repeat(Stmt):
+    count: Expr
+    var: str | None = None
+    body: tuple[Stmt, ...]
+
+
+class For(Stmt):
+    var: str
+    iterable: Expr
+    body: tuple[Stmt, ...]
+
+
+class Branch(Node):
+    condition: Expr
+    body: tuple[Stmt, ...]
+
+
+class If(Stmt):
+    branches: tuple[Branch, ...]  # the `if` and each `elif`, in order
+    orelse: tuple[Stmt, ...] | None = None
+
+
+class Report(Stmt):
+    names: tuple[str, ...]
+
+
+class CheckWithin(Stmt):
+    name: str
+    nominal: Expr
+    tolerance: Expr
+
+
+class CheckBetween(Stmt):
+    name: str
+    low: Expr
+    high: Expr
+
+
+class Assert(Stmt):
+    condition: Expr
+    message: str
+
+
+class SaveItem(Node):
+    name: str
+    value: Expr
+
+
+class SaveCalibration(Stmt):
+    items: tuple[SaveItem, ...]
+
+
+class Program(Node):
+    """One parsed file. `includes` are resolved by the loader, not here."""
+
+    statements: tuple[Stmt, ...]
+
+    @property
+    def file(self) -> str:
+        return self.span.file

@@ -1,0 +1,296 @@
+"""The functions programs may call: each with its static type rule and its evaluation.
+
+A builtin's `type_rule` tells the checker the result type from the argument types (raising
+`SignatureError` for a certain mistake); `evaluate` computes it at run time. Fitting and
+uncertainty builtins of later issues register here the same way.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from rotcal import types as t
+from rotcal.units import ANGLE, DIMENSIONLESS, PIXEL, Dimension, Quantity, power_dimension
+from rotcal.values import (
+    EvalError,
+    Region,
+    Value,
+    Vector,
+    binary,
+    kind_of,
+    quantity,
+    sequence,
+)
+
+
+class SignatureError(Exception):
+    """The arguments certainly do not fit the function."""
+
+
+TypeRule = Callable[[Sequence[t.Type]], t.Type]
+Evaluate = Callable[[Sequence[Value]], Value]
+
+
+@dataclass(frozen=True)
+class Builtin:
+    name: str
+    min_args: int
+    max_args: int | None  # None: any number
+    signature: str  # for messages and docs
+    type_rule: TypeRule
+    evaluate: Evaluate
+
+
+def _dim(ty: t.Type) -> Dimension | None:
+    return ty.dim if isinstance(ty, t.QuantityT) else None
+
+
+def _expect_quantity(ty: t.Type, what: str) -> Dimension | None:
+    if isinstance(ty, t.Unknown):
+        return None
+    if not isinstance(ty, t.QuantityT):
+        raise SignatureError(f"{what} must be a number or quantity, not {ty.describe()}")
+    return ty.dim
+
+
+def _same_dims(dims: Sequence[Dimension | None], what: str) -> Dimension | None:
+    known = {d for d in dims if d is not None}
+    if len(known) > 1:
+        from rotcal.units import display_unit
+
+        units = " and ".join(sorted(display_unit(d) for d in known))
+        raise SignatureError(f"{what} must share one unit, not {units}")
+    if len(known) == 1 and all(d is not None for d in dims):
+        return known.pop()
+    return None
+
+
+def _items_type(args: Sequence[t.Type], name: str) -> t.Type:
+    """The item type of a list argument, or of the arguments themselves when several."""
+    if len(args) == 1:
+        (only,) = args
+        if isinstance(only, t.ListT):
+            return only.item
+        if isinstance(only, t.Unknown):
+            return t.UNKNOWN
+        if len(args) == 1 and name in ("min", "max") and isinstance(only, t.QuantityT):
+            return only
+        raise SignatureError(f"{name}() takes a list, not {only.describe()}")
+    dims = [_expect_quantity(a, f"each argument of {name}()") for a in args]
+    return t.QuantityT(_same_dims(dims, f"the arguments of {name}()"))
+
+
+def _list_rule(name: str, vectors: bool = True) -> TypeRule:
+    def rule(args: Sequence[t.Type]) -> t.Type:
+        item = _items_type(args, name)
+        if isinstance(item, t.VectorT) and vectors:
+            return item
+        if isinstance(item, t.Unknown):
+            return t.UNKNOWN
+        if not isinstance(item, t.QuantityT):
+            raise SignatureError(f"{name}() needs numbers or quantities, not {item.describe()}")
+        return item
+
+    return rule
+
+
+def _values(args: Sequence[Value], name: str) -> tuple[Value, ...]:
+    if len(args) == 1 and isinstance(args[0], tuple):
+        return args[0]
+    return tuple(args)
+
+
+def _quantities(args: Sequence[Value], name: str, at_least: int = 1) -> list[Quantity]:
+    items = _values(args, name)
+    if len(items) < at_least:
+        raise EvalError(f"{name}() needs at least {at_least} value(s), got {len(items)}")
+    out = [quantity(v, f"each value of {name}()") for v in items]
+    dims = {q.dim for q in out}
+    if len(dims) > 1:
+        raise EvalError(f"the values of {name}() must share one unit")
+    return out
+
+
+def _mean(args: Sequence[Value]) -> Value:
+    items = _values(args, "mean")
+    if items and all(isinstance(v, Vector) for v in items):
+        vectors = [v for v in items if isinstance(v, Vector)]
+        total = vectors[0]
+        for v in vectors[1:]:
+            total = binary("+", total, v)  # type: ignore[assignment]
+        return Vector(tuple(x / len(vectors) for x in total.values), total.dim)
+    qs = _quantities(args, "mean")
+    return Quantity(math.fsum(q.value for q in qs) / len(qs), qs[0].dim)
+
+
+def _stdev(args: Sequence[Value]) -> Value:
+    """Sample standard deviation, dividing by n − 1 (GUM Type A)."""
+    qs = _quantities(args, "stdev", at_least=2)
+    return Quantity(statistics.stdev(q.value for q in qs), qs[0].dim)
+
+
+def _extreme(name: str, pick: Callable[[list[float]], float]) -> Evaluate:
+    def evaluate(args: Sequence[Value]) -> Value:
+        qs = _quantities(args, name)
+        return Quantity(pick([q.value for q in qs]), qs[0].dim)
+
+    return evaluate
+
+
+def _sum(args: Sequence[Value]) -> Value:
+    qs = _quantities(args, "sum")
+    return Quantity(math.fsum(q.value for q in qs), qs[0].dim)
+
+
+def _unary_quantity(name: str, dim_rule: Callable[[Dimension | None], Dimension | None],
+                    fn: Callable[[Quantity], Quantity]) -> tuple[TypeRule, Evaluate]:
+    def rule(args: Sequence[t.Type]) -> t.Type:
+        return t.QuantityT(dim_rule(_expect_quantity(args[0], f"the argument of {name}()")))
+
+    def evaluate(args: Sequence[Value]) -> Value:
+        return fn(quantity(args[0], f"the argument of {name}()"))
+
+    return rule, evaluate
+
+
+def _sqrt_dim(d: Dimension | None) -> Dimension | None:
+    if d is None:
+        return None
+    try:
+        return power_dimension(d, 0.5)
+    except Exception as exc:
+        raise SignatureError(str(exc)) from None
+
+
+def _sqrt(q: Quantity) -> Quantity:
+    if q.value < 0:
+        raise EvalError(f"sqrt() of the negative value {q}")
+    return Quantity(math.sqrt(q.value), power_dimension(q.dim, 0.5))
+
+
+def _trig_dim(d: Dimension | None) -> Dimension | None:
+    if d is not None and d not in (ANGLE, DIMENSIONLESS):
+        raise SignatureError("sin(), cos() and tan() take an angle or a plain number")
+    return DIMENSIONLESS
+
+
+def _trig(fn: Callable[[float], float]) -> Callable[[Quantity], Quantity]:
+    def evaluate(q: Quantity) -> Quantity:
+        if q.dim not in (ANGLE, DIMENSIONLESS):
+            raise EvalError("sin(), cos() and tan() take an angle or a plain number")
+        return Quantity(fn(q.value))
+
+    return evaluate
+
+
+def _atan2_rule(args: Sequence[t.Type]) -> t.Type:
+    dims = [_expect_quantity(a, "each argument of atan2()") for a in args]
+    _same_dims(dims, "the arguments of atan2()")
+    return t.ANGLE_T
+
+
+def _atan2(args: Sequence[Value]) -> Value:
+    y, x = (quantity(a, "each argument of atan2()") for a in args)
+    if y.dim != x.dim:
+        raise EvalError("the arguments of atan2() must share one unit")
+    return Quantity(math.atan2(y.value, x.value), ANGLE)
+
+
+def _round_rule(args: Sequence[t.Type]) -> t.Type:
+    dims = [_expect_quantity(a, "each argument of round()") for a in args]
+    if len(args) == 1:
+        if dims[0] is not None and not dims[0].is_dimensionless:
+            raise SignatureError("round(x) takes a plain number; round(x, step) rounds a "
+                                 "quantity to a multiple of step")
+        return t.NUMBER
+    return t.QuantityT(_same_dims(dims, "the arguments of round()"))
+
+
+def _round(args: Sequence[Value]) -> Value:
+    x = quantity(args[0], "the value of round()")
+    if len(args) == 1:
+        if not x.dim.is_dimensionless:
+            raise EvalError("round(x) takes a plain number; use round(x, step) for a quantity")
+        return Quantity(float(round(x.value)))
+    step = quantity(args[1], "the step of round()")
+    if step.dim != x.dim or step.value <= 0:
+        raise EvalError("round(x, step) needs a positive step in the unit of x")
+    return Quantity(round(x.value / step.value) * step.value, x.dim)
+
+
+def _len_rule(args: Sequence[t.Type]) -> t.Type:
+    if not isinstance(args[0], t.ListT | t.Unknown):
+        raise SignatureError(f"len() takes a list, not {args[0].describe()}")
+    return t.NUMBER
+
+
+def _norm_rule(args: Sequence[t.Type]) -> t.Type:
+    if isinstance(args[0], t.VectorT):
+        return t.QuantityT(args[0].dim)
+    if isinstance(args[0], t.Unknown):
+        return t.QuantityT(None)
+    raise SignatureError(f"norm() takes a vector, not {args[0].describe()}")
+
+
+def _norm(args: Sequence[Value]) -> Value:
+    v = args[0]
+    if not isinstance(v, Vector):
+        raise EvalError(f"norm() takes a vector, not {kind_of(v)}")
+    return Quantity(math.hypot(*v.values), v.dim)
+
+
+def _region_rule(args: Sequence[t.Type]) -> t.Type:
+    for a in args:
+        d = _expect_quantity(a, "each corner of region()")
+        if d is not None and d != PIXEL:
+            raise SignatureError("region(u0, v0, u1, v1) takes pixel values (px)")
+    return t.REGION
+
+
+def _region(args: Sequence[Value]) -> Value:
+    corners = []
+    for a in args:
+        q = quantity(a, "each corner of region()")
+        if q.dim != PIXEL or not float(q.value).is_integer():
+            raise EvalError("region(u0, v0, u1, v1) takes whole pixel values (px)")
+        corners.append(int(q.value))
+    u0, v0, u1, v1 = corners
+    if u1 <= u0 or v1 <= v0 or u0 < 0 or v0 < 0:
+        raise EvalError(f"region({u0}, {v0}, {u1}, {v1}) is empty or has a negative corner")
+    return Region(u0, v0, u1, v1)
+
+
+def _register(*builtins: Builtin) -> dict[str, Builtin]:
+    return {b.name: b for b in builtins}
+
+
+_sqrt_rule, _sqrt_eval = _unary_quantity("sqrt", _sqrt_dim, _sqrt)
+_abs_rule, _abs_eval = _unary_quantity("abs", lambda d: d, lambda q: Quantity(abs(q.value), q.dim))
+_trig_rules = {
+    name: _unary_quantity(name, _trig_dim, _trig(fn))
+    for name, fn in (("sin", math.sin), ("cos", math.cos), ("tan", math.tan))
+}
+
+BUILTINS: dict[str, Builtin] = _register(
+    Builtin("sqrt", 1, 1, "sqrt(x)", _sqrt_rule, _sqrt_eval),
+    Builtin("abs", 1, 1, "abs(x)", _abs_rule, _abs_eval),
+    Builtin("min", 1, None, "min(list) or min(a, b, ...)", _list_rule("min", vectors=False),
+            _extreme("min", min)),
+    Builtin("max", 1, None, "max(list) or max(a, b, ...)", _list_rule("max", vectors=False),
+            _extreme("max", max)),
+    Builtin("sum", 1, None, "sum(list)", _list_rule("sum", vectors=False), _sum),
+    Builtin("mean", 1, None, "mean(list)", _list_rule("mean"), _mean),
+    Builtin("stdev", 1, None, "stdev(list), dividing by n − 1", _list_rule("stdev", False),
+            _stdev),
+    Builtin("len", 1, 1, "len(list)", _len_rule,
+            lambda a: Quantity(float(len(sequence(a[0], "the argument of len()"))))),
+    *(Builtin(name, 1, 1, f"{name}(angle)", rule, ev) for name, (rule, ev) in
+      _trig_rules.items()),
+    Builtin("atan2", 2, 2, "atan2(y, x)", _atan2_rule, _atan2),
+    Builtin("round", 1, 2, "round(x) or round(x, step)", _round_rule, _round),
+    Builtin("norm", 1, 1, "norm(vector)", _norm_rule, _norm),
+    Builtin("region", 4, 4, "region(u0, v0, u1, v1)", _region_rule, _region),
+)

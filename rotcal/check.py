@@ -1,0 +1,892 @@
+"""Static checks: every mistake in a program at once, each with its position.
+
+What is checked before anything moves: undefined names, wrong arity, unit mismatches where
+units are known, unknown axes, moves of an axis locked at that point (where the lock state is
+known), literal targets beyond the travel limits, duplicate parameters, includes (missing,
+cyclic, outside the folder), `--set` values of the wrong dimension; and warnings for values
+computed and never used. A program with an error never starts a run.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from rotcal import ast
+from rotcal import types as t
+from rotcal.builtins import BUILTINS, SignatureError
+from rotcal.diagnostics import Diagnostic, RotcalSyntaxError
+from rotcal.evaluate import Evaluator, LocatedError
+from rotcal.loader import ProgramUnit
+from rotcal.machine import AxisLimits
+from rotcal.syntax import parse_expression
+from rotcal.units import (
+    ANGLE,
+    DIMENSIONLESS,
+    LENGTH,
+    Dimension,
+    DimensionError,
+    add_dimension,
+    display_unit,
+    lookup_unit,
+    power_dimension,
+    suffix_unit,
+)
+from rotcal.values import Quantity, Record, Region, Value, Vector
+from rotcal.walk import calls_in, descendants, names_read
+
+AXES = ("X", "Y", "Z")
+
+
+@dataclass
+class CheckedProgram:
+    """A program that passed its checks, ready for the interpreter."""
+
+    unit: ProgramUnit
+    name: str
+    params: dict[str, Value]  # as used: defaults, then --set
+    procedures: dict[str, ast.Procedure]
+
+
+@dataclass
+class CheckResult:
+    program: CheckedProgram | None
+    diagnostics: list[Diagnostic]
+
+    @property
+    def errors(self) -> list[Diagnostic]:
+        return [d for d in self.diagnostics if d.is_error]
+
+
+def value_type(value: Value) -> t.Type:
+    """The static type of a run-time value (for parameters)."""
+    if isinstance(value, bool):
+        return t.BOOL
+    if isinstance(value, Quantity):
+        return t.QuantityT(value.dim)
+    if isinstance(value, Vector):
+        return t.VectorT(value.dim)
+    if isinstance(value, str):
+        return t.STRING
+    if isinstance(value, tuple):
+        item: t.Type = value_type(value[0]) if value else t.UNKNOWN
+        for v in value[1:]:
+            item = t.join(item, value_type(v))
+        return t.ListT(item)
+    if isinstance(value, Region):
+        return t.REGION
+    assert isinstance(value, Record)
+    return t.UNKNOWN
+
+
+# ---------------------------------------------------------------- constants
+
+
+class NotConstant(Exception):
+    pass
+
+
+class _ConstantActions:
+    """Actions for constant folding: anything that touches the machine is not a constant."""
+
+    def reading(self, node: ast.Reading) -> Value:
+        raise NotConstant
+
+    def focus(self, node: ast.Focus, evaluator: Evaluator) -> Value:
+        raise NotConstant
+
+    def edge(self, node: ast.Edge, evaluator: Evaluator) -> Value:
+        raise NotConstant
+
+    def seek(self, node: ast.Seek, evaluator: Evaluator) -> Value:
+        raise NotConstant
+
+    def call_procedure(self, node: ast.Call, args: list[Value]) -> Value:
+        raise NotConstant
+
+
+def constant_value(expr: ast.Expr, params: Mapping[str, Value]) -> Value:
+    """`expr` evaluated from literals and parameters; NotConstant when it needs more."""
+
+    def lookup(name: ast.Name) -> Value:
+        if name.id in params:
+            return params[name.id]
+        raise NotConstant
+
+    return Evaluator(lookup, _ConstantActions())(expr)
+
+
+# ---------------------------------------------------------------- environments
+
+
+@dataclass(eq=False)
+class Definition:
+    name: str
+    span: ast.Span
+    kind: str  # "param", "var", "loop"
+    used: bool = False
+
+
+@dataclass
+class Symbol:
+    type: t.Type
+    definitions: list[Definition]
+    kind: str
+
+
+LockState = dict[str, "tuple[bool, ast.Span] | None"]  # None: not known here
+
+
+@dataclass
+class Env:
+    symbols: dict[str, Symbol]
+    locks: LockState
+    procedure: ast.Procedure | None = None
+
+    def copy(self) -> Env:
+        return Env(dict(self.symbols), dict(self.locks), self.procedure)
+
+
+def _join_envs(entry: Env, paths: list[Env]) -> Env:
+    """What is known after control reaches one point from any of `paths`."""
+    out = entry.copy()
+    names = set().union(*(p.symbols for p in paths))
+    for name in names:
+        present = [p.symbols.get(name) for p in paths]
+        known = [s for s in present if s is not None]
+        ty = known[0].type
+        for s in known[1:]:
+            ty = t.join(ty, s.type)
+        defs: list[Definition] = []
+        for s in known:
+            defs.extend(d for d in s.definitions if d not in defs)
+        out.symbols[name] = Symbol(ty, defs, known[0].kind)
+    for axis in AXES:
+        states = [p.locks.get(axis) for p in paths]
+        first = states[0]
+        same = all(s is not None and first is not None and s[0] == first[0] for s in states)
+        out.locks[axis] = first if same else None
+    return out
+
+
+# ---------------------------------------------------------------- the checker
+
+
+@dataclass
+class _Checker:
+    unit: ProgramUnit
+    limits: Mapping[str, AxisLimits] | None
+    diagnostics: list[Diagnostic] = field(default_factory=list)
+    params: dict[str, Value] = field(default_factory=dict)
+    param_spans: dict[str, ast.Span] = field(default_factory=dict)
+    procedures: dict[str, ast.Procedure] = field(default_factory=dict)
+    definitions: list[Definition] = field(default_factory=list)
+
+    def error(self, message: str, span: ast.Span) -> None:
+        self.diagnostics.append(Diagnostic("error", message, span))
+
+    def warning(self, message: str, span: ast.Span) -> None:
+        self.diagnostics.append(Diagnostic("warning", message, span))
+
+    # --- the walk over statements
+    def run(self, overrides: Mapping[str, str]) -> str:
+        name = self._header()
+        self._collect(self.unit.root, top=True)
+        self._apply_overrides(overrides)
+        env = Env({}, {axis: (False, ast.NO_SPAN) for axis in AXES})
+        for pname, value in self.params.items():
+            d = Definition(pname, self.param_spans[pname], "param", used=True)
+            env.symbols[pname] = Symbol(value_type(value), [d], "param")
+        for procedure in self.procedures.values():
+            self._procedure_body(procedure, env)
+        self.block(self.unit.root.statements, env)
+        for d in self.definitions:
+            if d.kind == "var" and not d.used:
+                self.warning(f"'{d.name}' is given a value that is never used", d.span)
+        return name
+
+    def _header(self) -> str:
+        headers = [s for s in self.unit.root.statements if isinstance(s, ast.ProgramHeader)]
+        for extra in headers[1:]:
+            self.error("a program has one 'program' line", extra.span)
+        for program in self.unit.included.values():
+            for s in program.statements:
+                if isinstance(s, ast.ProgramHeader):
+                    self.error("an included file has no 'program' line of its own", s.span)
+        if headers and self.unit.root.statements[0] is not headers[0]:
+            self.error("the 'program' line comes first", headers[0].span)
+        return headers[0].name if headers else self.unit.root_path.stem
+
+    def _collect(self, program: ast.Program, top: bool) -> None:
+        """Parameters and procedures, in order, through includes (they are hoisted)."""
+        for s in program.statements:
+            if isinstance(s, ast.Param):
+                self._param(s)
+            elif isinstance(s, ast.Procedure):
+                self._declare_procedure(s)
+            elif isinstance(s, ast.Include):
+                included = self.unit.include_of(s)
+                if included is not None:
+                    self._collect(included, top=False)
+
+    def _param(self, s: ast.Param) -> None:
+        if s.name in self.param_spans:
+            self.error(f"parameter '{s.name}' is already declared at "
+                       f"{self.param_spans[s.name]}", s.span)
+            return
+        if s.name in BUILTINS:
+            self.error(f"'{s.name}' is the name of a function", s.span)
+        try:
+            value = constant_value(s.default, self.params)
+        except NotConstant:
+            self.error(f"the default of parameter '{s.name}' must be a constant: numbers "
+                       "with units and earlier parameters", s.default.span)
+            return
+        except LocatedError as exc:
+            self.error(exc.message, exc.span)
+            return
+        self.params[s.name] = value
+        self.param_spans[s.name] = s.span
+
+    def _declare_procedure(self, s: ast.Procedure) -> None:
+        if s.name in BUILTINS:
+            self.error(f"'{s.name}' is a built-in function; choose another name", s.span)
+        elif s.name in self.procedures:
+            self.error(f"procedure '{s.name}' is already defined at "
+                       f"{self.procedures[s.name].span}", s.span)
+        else:
+            self.procedures[s.name] = s
+        seen: set[str] = set()
+        for p in s.params:
+            if p in seen:
+                self.error(f"procedure '{s.name}' names its parameter '{p}' twice", s.span)
+            seen.add(p)
+
+    def _apply_overrides(self, overrides: Mapping[str, str]) -> None:
+        for name, text in overrides.items():
+            span = ast.Span(file="--set", line=1, column=1)
+            if name not in self.params:
+                hint = _suggest(name, self.params)
+                self.error(f"--set {name}: the program has no parameter '{name}'{hint}", span)
+                continue
+            try:
+                value = constant_value(parse_expression(text, f"--set {name}"), self.params)
+            except RotcalSyntaxError as exc:
+                self.error(f"--set {name}={text}: {exc.diagnostic.message}", span)
+                continue
+            except (NotConstant, LocatedError):
+                self.error(f"--set {name}={text}: the value must be a constant, e.g. 20.0012mm",
+                           span)
+                continue
+            default = self.params[name]
+            if value_type(value) != value_type(default):
+                self.error(f"--set {name}={text}: the parameter is {_describe_value(default)}, "
+                           f"the value is {_describe_value(value)}", span)
+                continue
+            self.params[name] = value
+
+    def _procedure_body(self, procedure: ast.Procedure, outer: Env) -> None:
+        env = Env({n: s for n, s in outer.symbols.items() if s.kind == "param"},
+                  {axis: None for axis in AXES}, procedure)
+        for p in procedure.params:
+            env.symbols[p] = Symbol(t.UNKNOWN, [Definition(p, procedure.span, "loop")], "var")
+        self.block(procedure.body, env)
+
+    def block(self, statements: Iterable[ast.Stmt], env: Env) -> Env:
+        for statement in statements:
+            handler = _STATEMENT_CHECKS[type(statement)]
+            handler(self, statement, env)
+        return env
+
+    def nested_block(self, statements: tuple[ast.Stmt, ...], env: Env) -> Env:
+        for s in statements:
+            if isinstance(s, ast.Param | ast.Procedure | ast.Include | ast.ProgramHeader):
+                word = {ast.Param: "a parameter", ast.Procedure: "a procedure",
+                        ast.Include: "an include", ast.ProgramHeader: "the 'program' line"}
+                self.error(f"{word[type(s)]} belongs at the top level of a file, not inside a "
+                           "block", s.span)
+        return self.block(statements, env)
+
+    # --- definitions and uses
+    def define(self, name: str, ty: t.Type, span: ast.Span, env: Env, kind: str = "var") -> None:
+        if name in self.params:
+            self.error(f"'{name}' is a parameter and cannot be given a new value", span)
+            return
+        if name in self.procedures or name in BUILTINS:
+            self.error(f"'{name}' is the name of a function", span)
+            return
+        unit = suffix_unit(name)
+        dim = ty.dim if isinstance(ty, t.QuantityT | t.VectorT) else None
+        if unit is not None and dim is not None and lookup_unit(unit).dimension != dim:
+            shown = "µm" if unit == "um" else unit
+            self.error(f"'{name}' says {shown} but its value is in {display_unit(dim)}", span)
+        d = Definition(name, span, kind)
+        self.definitions.append(d)
+        env.symbols[name] = Symbol(ty, [d], "var")
+
+    def use(self, name: str, span: ast.Span, env: Env) -> t.Type:
+        symbol = env.symbols.get(name)
+        if symbol is None:
+            hint = _suggest(name, [*env.symbols, *self.params])
+            where = " in this procedure" if env.procedure else ""
+            self.error(f"'{name}' is not defined{where}{hint}", span)
+            return t.UNKNOWN
+        for d in symbol.definitions:
+            d.used = True
+        return symbol.type
+
+    # --- expressions
+    def type_of(self, expr: ast.Expr, env: Env) -> t.Type:
+        return _EXPRESSION_TYPES[type(expr)](self, expr, env)
+
+    def expect_dim(self, expr: ast.Expr, env: Env, dim: Dimension, what: str) -> None:
+        ty = self.type_of(expr, env)
+        wanted = t.QuantityT(dim).describe()
+        if isinstance(ty, t.QuantityT):
+            if ty.dim is not None and ty.dim != dim:
+                self.error(f"{what} must be {wanted}, not {ty.describe()}", expr.span)
+        elif not isinstance(ty, t.Unknown):
+            self.error(f"{what} must be {wanted}, not {ty.describe()}", expr.span)
+
+    def expect(self, expr: ast.Expr, env: Env, kind: type[t.Type], what: str) -> t.Type:
+        ty = self.type_of(expr, env)
+        if not isinstance(ty, kind | t.Unknown):
+            self.error(f"{what} must be {kind().describe()}, not {ty.describe()}", expr.span)
+        return ty
+
+    def check_axis_free(self, axis: str, span: ast.Span, env: Env, doing: str) -> None:
+        state = env.locks.get(axis)
+        if state is not None and state[0]:
+            self.error(f"axis {axis} is locked here (locked at line {state[1].line}); unlock it "
+                       f"before {doing}", span)
+
+    def lock_effect(self, statements: Iterable[ast.Stmt], locks: LockState,
+                    visiting: frozenset[str] = frozenset()) -> LockState:
+        """The lock state after `statements`, for procedures and loops."""
+        state = dict(locks)
+        for s in statements:
+            if isinstance(s, ast.Lock | ast.Unlock):
+                for axis in s.axes:
+                    state[axis] = (isinstance(s, ast.Lock), s.span)
+            elif isinstance(s, ast.If):
+                paths = [self.lock_effect(b.body, state, visiting) for b in s.branches]
+                paths.append(self.lock_effect(s.orelse or (), state, visiting))
+                state = _join_locks(paths)
+            elif isinstance(s, ast.Repeat | ast.For):
+                state = _join_locks([state, self.lock_effect(s.body, state, visiting)])
+            for call in calls_in(s) if not isinstance(s, ast.If | ast.Repeat | ast.For) else []:
+                procedure = self.procedures.get(call.func)
+                if procedure is not None and call.func not in visiting:
+                    state = self.lock_effect(procedure.body, state, visiting | {call.func})
+        return state
+
+
+def _join_locks(paths: list[LockState]) -> LockState:
+    out: LockState = {}
+    for axis in AXES:
+        states = [p.get(axis) for p in paths]
+        first = states[0]
+        same = all(s is not None and first is not None and s[0] == first[0] for s in states)
+        out[axis] = first if same else None
+    return out
+
+
+def _suggest(name: str, candidates: Iterable[str]) -> str:
+    close = difflib.get_close_matches(name, list(candidates), n=1)
+    return f"; did you mean '{close[0]}'?" if close else ""
+
+
+def _describe_value(value: Value) -> str:
+    return value_type(value).describe()
+
+
+# ---------------------------------------------------------------- statement checks
+
+
+StatementCheck = Callable[[_Checker, Any, Env], None]
+
+
+def _check_include(c: _Checker, s: ast.Include, env: Env) -> None:
+    included = c.unit.include_of(s)
+    if included is not None:
+        c.block(included.statements, env)
+
+
+def _check_return(c: _Checker, s: ast.Return, env: Env) -> None:
+    if env.procedure is None:
+        c.error("'return' belongs inside a procedure", s.span)
+    if s.value is not None:
+        c.type_of(s.value, env)
+
+
+def _check_assign(c: _Checker, s: ast.Assign, env: Env) -> None:
+    ty = c.type_of(s.value, env)
+    if isinstance(ty, t.NothingT):
+        c.error("this procedure returns no value", s.value.span)
+    c.define(s.name, ty, s.span, env)
+
+
+def _check_append(c: _Checker, s: ast.Append, env: Env) -> None:
+    current = c.use(s.name, s.span, env)
+    item = c.type_of(s.value, env)
+    if isinstance(current, t.Unknown):
+        return
+    if not isinstance(current, t.ListT):
+        c.error(f"'append' adds to a list; '{s.name}' is {current.describe()}", s.span)
+        return
+    old = current.item
+    if (isinstance(old, t.QuantityT) and isinstance(item, t.QuantityT) and old.dim is not None
+            and item.dim is not None and old.dim != item.dim):
+        c.error(f"cannot append {display_unit(item.dim)} to a list of {display_unit(old.dim)}",
+                s.value.span)
+    env.symbols[s.name] = Symbol(t.join(current, t.ListT(item)),
+                                 env.symbols[s.name].definitions, "var")
+
+
+def _check_move(c: _Checker, s: ast.Move, env: Env) -> None:
+    seen: set[str] = set()
+    for target in s.targets:
+        if target.axis in seen:
+            c.error(f"axis {target.axis} appears twice in one move", target.span)
+        seen.add(target.axis)
+        c.expect_dim(target.value, env, LENGTH, f"a move of {target.axis}")
+        c.check_axis_free(target.axis, target.span, env, "moving it")
+        if target.mode == "to":
+            _check_limit(c, target)
+
+
+def _check_limit(c: _Checker, target: ast.MoveTarget) -> None:
+    if c.limits is None or target.axis not in c.limits:
+        return
+    try:
+        value = constant_value(target.value, c.params)
+    except (NotConstant, LocatedError):
+        return
+    if not isinstance(value, Quantity) or value.dim != LENGTH:
+        return
+    limits = c.limits[target.axis]
+    if not limits.contains(value.value):
+        c.error(f"{target.axis} to {value.value:g} mm is outside the travel of {target.axis} "
+                f"({limits.lower_mm:g} mm to {limits.upper_mm:g} mm)", target.value.span)
+
+
+def _check_rotate(c: _Checker, s: ast.Rotate, env: Env) -> None:
+    c.expect_dim(s.value, env, ANGLE, "a table rotation")
+
+
+def _check_home(c: _Checker, s: ast.Home, env: Env) -> None:
+    for axis in AXES:
+        c.check_axis_free(axis, s.span, env, "homing")
+
+
+def _check_lock(c: _Checker, s: ast.Lock | ast.Unlock, env: Env) -> None:
+    for axis in s.axes:
+        env.locks[axis] = (isinstance(s, ast.Lock), s.span)
+
+
+def _check_expr_stmt(c: _Checker, s: ast.ExprStmt, env: Env) -> None:
+    c.type_of(s.value, env)
+    for call in calls_in(s.value):
+        procedure = c.procedures.get(call.func)
+        if procedure is not None:
+            env.locks.update(c.lock_effect(procedure.body, env.locks, frozenset({call.func})))
+
+
+def _loop(c: _Checker, body: tuple[ast.Stmt, ...], env: Env,
+          bind: Callable[[Env], None]) -> None:
+    entry = env.copy()
+    entry.locks.update(_join_locks([env.locks, c.lock_effect(body, env.locks)]))
+    inner = entry.copy()
+    bind(inner)
+    c.nested_block(body, inner)
+    carried = names_read(body)
+    for name in carried:
+        symbol = inner.symbols.get(name)
+        for d in symbol.definitions if symbol else []:
+            d.used = True  # read again by the next iteration
+    joined = _join_envs(env, [env, inner])
+    env.symbols, env.locks = joined.symbols, joined.locks
+
+
+def _check_repeat(c: _Checker, s: ast.Repeat, env: Env) -> None:
+    c.expect_dim(s.count, env, DIMENSIONLESS, "the repeat count")
+    var = s.var
+
+    def bind(inner: Env) -> None:
+        if var is not None:
+            c.define(var, t.NUMBER, s.span, inner, kind="loop")
+
+    _loop(c, s.body, env, bind)
+
+
+def _check_for(c: _Checker, s: ast.For, env: Env) -> None:
+    ty = c.expect(s.iterable, env, t.ListT, "what 'for' runs over")
+    item = ty.item if isinstance(ty, t.ListT) else t.UNKNOWN
+    _loop(c, s.body, env, lambda inner: c.define(s.var, item, s.span, inner, kind="loop"))
+
+
+def _check_if(c: _Checker, s: ast.If, env: Env) -> None:
+    paths = []
+    for branch in s.branches:
+        c.expect(branch.condition, env, t.BoolT, "a condition")
+        paths.append(c.nested_block(branch.body, env.copy()))
+    paths.append(c.nested_block(s.orelse or (), env.copy()))
+    joined = _join_envs(env, paths)
+    env.symbols, env.locks = joined.symbols, joined.locks
+
+
+def _check_report(c: _Checker, s: ast.Report, env: Env) -> None:
+    for name in s.names:
+        c.use(name, s.span, env)
+
+
+def _named_quantity(c: _Checker, name: str, span: ast.Span, env: Env) -> Dimension | None:
+    ty = c.use(name, span, env)
+    if isinstance(ty, t.QuantityT):
+        return ty.dim
+    if not isinstance(ty, t.Unknown):
+        c.error(f"'check' compares a quantity; '{name}' is {ty.describe()}", span)
+    return None
+
+
+def _check_bounds(c: _Checker, name: str, span: ast.Span, env: Env,
+                  bounds: tuple[ast.Expr, ...]) -> None:
+    dim = _named_quantity(c, name, span, env)
+    for bound in bounds:
+        ty = c.type_of(bound, env)
+        if isinstance(ty, t.QuantityT) and dim is not None and ty.dim is not None:
+            if ty.dim != dim:
+                c.error(f"'{name}' is in {display_unit(dim)} but this limit is in "
+                        f"{display_unit(ty.dim)}", bound.span)
+        elif not isinstance(ty, t.QuantityT | t.Unknown):
+            c.error(f"a limit must be a quantity, not {ty.describe()}", bound.span)
+
+
+def _check_within(c: _Checker, s: ast.CheckWithin, env: Env) -> None:
+    _check_bounds(c, s.name, s.span, env, (s.nominal, s.tolerance))
+
+
+def _check_between(c: _Checker, s: ast.CheckBetween, env: Env) -> None:
+    _check_bounds(c, s.name, s.span, env, (s.low, s.high))
+
+
+def _check_assert(c: _Checker, s: ast.Assert, env: Env) -> None:
+    c.expect(s.condition, env, t.BoolT, "an assertion")
+
+
+_SAVE_SHAPES = {"origin": t.VectorT(LENGTH), "direction": t.VectorT(DIMENSIONLESS)}
+
+
+def _check_save(c: _Checker, s: ast.SaveCalibration, env: Env) -> None:
+    seen: set[str] = set()
+    for item in s.items:
+        if item.name in seen:
+            c.error(f"'{item.name}' is saved twice", item.span)
+        seen.add(item.name)
+        ty = c.type_of(item.value, env)
+        want = _SAVE_SHAPES.get(item.name)
+        if want is None or isinstance(ty, t.Unknown):
+            continue
+        if not isinstance(ty, t.VectorT) or (ty.dim is not None and ty.dim != want.dim):
+            c.error(f"a calibration's {item.name} is {want.describe()}, not {ty.describe()}",
+                    item.value.span)
+
+
+def _ignore(c: _Checker, s: ast.Stmt, env: Env) -> None:
+    """Handled before the walk (header, parameters, procedures) or nothing to check."""
+
+
+_STATEMENT_CHECKS: dict[type[Any], StatementCheck] = {
+    ast.ProgramHeader: _ignore,
+    ast.Param: _ignore,
+    ast.Procedure: _ignore,
+    ast.Capture: _ignore,
+    ast.Include: _check_include,
+    ast.Return: _check_return,
+    ast.Assign: _check_assign,
+    ast.Append: _check_append,
+    ast.Move: _check_move,
+    ast.Rotate: _check_rotate,
+    ast.Home: _check_home,
+    ast.Lock: _check_lock,
+    ast.Unlock: _check_lock,
+    ast.ExprStmt: _check_expr_stmt,
+    ast.Repeat: _check_repeat,
+    ast.For: _check_for,
+    ast.If: _check_if,
+    ast.Report: _check_report,
+    ast.CheckWithin: _check_within,
+    ast.CheckBetween: _check_between,
+    ast.Assert: _check_assert,
+    ast.SaveCalibration: _check_save,
+}
+
+
+# ---------------------------------------------------------------- expression types
+
+
+ExpressionType = Callable[[_Checker, Any, Env], t.Type]
+
+
+def _binary_type(c: _Checker, e: ast.Binary, env: Env) -> t.Type:
+    left, right = c.type_of(e.left, env), c.type_of(e.right, env)
+    if e.op in ("and", "or"):
+        for side, ty in ((e.left, left), (e.right, right)):
+            if not isinstance(ty, t.BoolT | t.Unknown):
+                c.error(f"'{e.op}' joins truth values, not {ty.describe()}", side.span)
+        return t.BOOL
+    try:
+        return _arithmetic(e, left, right)
+    except (DimensionError, SignatureError) as exc:
+        c.error(str(exc), e.span)
+        return t.UNKNOWN
+
+
+def _arithmetic(e: ast.Binary, a: t.Type, b: t.Type) -> t.Type:
+    op = e.op
+    if isinstance(a, t.Unknown) or isinstance(b, t.Unknown):
+        return t.BOOL if op in ("==", "!=", "<", "<=", ">", ">=") else t.UNKNOWN
+    if op in ("==", "!="):
+        if isinstance(a, t.QuantityT) and isinstance(b, t.QuantityT):
+            _same(a.dim, b.dim, "compare")
+        elif type(a) is not type(b):
+            raise SignatureError(f"cannot compare {a.describe()} with {b.describe()}")
+        return t.BOOL
+    if op in ("<", "<=", ">", ">="):
+        if not (isinstance(a, t.QuantityT) and isinstance(b, t.QuantityT)):
+            raise SignatureError(f"cannot order {a.describe()} and {b.describe()}")
+        _same(a.dim, b.dim, "compare")
+        return t.BOOL
+    if op in ("+", "-"):
+        if isinstance(a, t.StringT) and isinstance(b, t.StringT) and op == "+":
+            return t.STRING
+        if type(a) is type(b) and isinstance(a, t.QuantityT | t.VectorT):
+            dim = _same(a.dim, b.dim, op)  # type: ignore[attr-defined]
+            return type(a)(dim)
+        verb = "add" if op == "+" else "subtract"
+        raise SignatureError(f"cannot {verb} {a.describe()} and {b.describe()}")
+    if op == "^":
+        if not isinstance(a, t.QuantityT) or not isinstance(b, t.QuantityT):
+            raise SignatureError(f"'^' raises a quantity to a number, not {a.describe()} to "
+                                 f"{b.describe()}")
+        if b.dim is not None and not b.dim.is_dimensionless:
+            raise SignatureError(f"an exponent must be a plain number, not {b.describe()}")
+        if a.dim is None or a.dim.is_dimensionless:
+            return a
+        exponent = _literal_number(e.right)
+        return t.QuantityT(None if exponent is None else power_dimension(a.dim, exponent))
+    return _product(op, a, b)
+
+
+def _product(op: str, a: t.Type, b: t.Type) -> t.Type:
+    word = "multiply" if op == "*" else "divide"
+    if isinstance(a, t.QuantityT) and isinstance(b, t.QuantityT):
+        return t.QuantityT(_combine(op, a.dim, b.dim))
+    if isinstance(a, t.VectorT) and isinstance(b, t.QuantityT):
+        return t.VectorT(_combine(op, a.dim, b.dim))
+    if op == "*" and isinstance(a, t.QuantityT) and isinstance(b, t.VectorT):
+        return t.VectorT(_combine(op, a.dim, b.dim))
+    raise SignatureError(f"cannot {word} {a.describe()} by {b.describe()}")
+
+
+def _combine(op: str, a: Dimension | None, b: Dimension | None) -> Dimension | None:
+    if a is None or b is None:
+        return None
+    return a * b if op == "*" else a / b
+
+
+def _same(a: Dimension | None, b: Dimension | None, op: str) -> Dimension | None:
+    if a is None or b is None:
+        return None
+    return add_dimension(a, b, op)
+
+
+def _literal_number(e: ast.Expr) -> float | None:
+    if isinstance(e, ast.Number) and e.unit is None:
+        return e.value
+    if isinstance(e, ast.Unary) and e.op == "-":
+        inner = _literal_number(e.operand)
+        return None if inner is None else -inner
+    return None
+
+
+def _unary_type(c: _Checker, e: ast.Unary, env: Env) -> t.Type:
+    ty = c.type_of(e.operand, env)
+    if e.op == "not":
+        if not isinstance(ty, t.BoolT | t.Unknown):
+            c.error(f"'not' takes a truth value, not {ty.describe()}", e.span)
+        return t.BOOL
+    if not isinstance(ty, t.QuantityT | t.VectorT | t.Unknown):
+        c.error(f"'{e.op}' takes a quantity, not {ty.describe()}", e.span)
+        return t.UNKNOWN
+    return ty
+
+
+def _vector_type(c: _Checker, e: ast.VectorExpr, env: Env) -> t.Type:
+    dims: set[Dimension] = set()
+    unknown = False
+    for item in e.items:
+        ty = c.type_of(item, env)
+        if isinstance(ty, t.QuantityT) and ty.dim is not None:
+            dims.add(ty.dim)
+        elif isinstance(ty, t.QuantityT | t.Unknown):
+            unknown = True
+        else:
+            c.error(f"a vector's components are quantities, not {ty.describe()}", item.span)
+    if len(e.items) != 3:
+        c.error(f"a vector has three components (x, y, z), not {len(e.items)}", e.span)
+    if len(dims) > 1:
+        units = " and ".join(sorted(display_unit(d) for d in dims))
+        c.error(f"a vector's components share one unit, not {units}", e.span)
+        return t.VectorT(None)
+    return t.VectorT(None if unknown or not dims else dims.pop())
+
+
+def _list_type(c: _Checker, e: ast.ListExpr, env: Env) -> t.Type:
+    item: t.Type = t.UNKNOWN
+    for i, x in enumerate(e.items):
+        ty = c.type_of(x, env)
+        item = ty if i == 0 else t.join(item, ty)
+    return t.ListT(item)
+
+
+def _attribute_type(c: _Checker, e: ast.Attribute, env: Env) -> t.Type:
+    target = c.type_of(e.target, env)
+    if isinstance(target, t.VectorT):
+        if e.name in ("x", "y", "z"):
+            return t.QuantityT(target.dim)
+        c.error(f"a vector has components .x, .y and .z, not .{e.name}", e.span)
+    elif isinstance(target, t.RecordT):
+        ty = target.field(e.name)
+        if ty is not None:
+            return ty
+        known = ", ".join(f".{k}" for k, _ in target.fields)
+        c.error(f"{target.describe()} has no field .{e.name} (it has {known})", e.span)
+    elif not isinstance(target, t.Unknown):
+        c.error(f"{target.describe()} has no fields", e.span)
+    return t.UNKNOWN
+
+
+def _index_type(c: _Checker, e: ast.Index, env: Env) -> t.Type:
+    target = c.type_of(e.target, env)
+    c.expect_dim(e.index, env, DIMENSIONLESS, "an index")
+    if isinstance(target, t.ListT):
+        return target.item
+    if isinstance(target, t.VectorT):
+        return t.QuantityT(target.dim)
+    if not isinstance(target, t.Unknown):
+        c.error(f"cannot index {target.describe()}", e.span)
+    return t.UNKNOWN
+
+
+def _call_type(c: _Checker, e: ast.Call, env: Env) -> t.Type:
+    args = [c.type_of(a, env) for a in e.args]
+    builtin = BUILTINS.get(e.func)
+    if builtin is not None:
+        n = len(args)
+        if n < builtin.min_args or (builtin.max_args is not None and n > builtin.max_args):
+            c.error(f"{e.func}() takes {_arity(builtin.min_args, builtin.max_args)}, "
+                    f"not {n}: {builtin.signature}", e.span)
+            return t.UNKNOWN
+        try:
+            return builtin.type_rule(args)
+        except (SignatureError, DimensionError) as exc:
+            c.error(str(exc), e.span)
+            return t.UNKNOWN
+    procedure = c.procedures.get(e.func)
+    if procedure is None:
+        hint = _suggest(e.func, [*BUILTINS, *c.procedures])
+        c.error(f"unknown function or procedure '{e.func}'{hint}", e.span)
+        return t.UNKNOWN
+    if len(args) != len(procedure.params):
+        c.error(f"procedure '{e.func}' takes {_arity(len(procedure.params))}, not "
+                f"{len(args)}", e.span)
+    returns = any(isinstance(n, ast.Return) and n.value is not None
+                  for s in procedure.body for n in descendants(s))
+    return t.UNKNOWN if returns else t.NOTHING
+
+
+def _arity(low: int, high: int | None = -1) -> str:
+    if high == -1 or high == low:
+        return f"{low} argument{'s' if low != 1 else ''}"
+    if high is None:
+        return f"at least {low} argument{'s' if low != 1 else ''}"
+    return f"{low} to {high} arguments"
+
+
+def _reading_type(c: _Checker, e: ast.Reading, env: Env) -> t.Type:
+    return t.ANGLE_T if e.axis == "table" else t.LENGTH_T
+
+
+def _region_arg(c: _Checker, region: ast.Expr | None, env: Env) -> None:
+    if region is not None:
+        c.expect(region, env, t.RegionT, "a region")
+
+
+def _focus_type(c: _Checker, e: ast.Focus, env: Env) -> t.Type:
+    c.check_axis_free(e.axis, e.span, env, "focusing along it")
+    if isinstance(e.within, ast.AroundHere):
+        c.expect_dim(e.within.half_width, env, LENGTH, "a focus range")
+    else:
+        c.expect_dim(e.within.low, env, LENGTH, "a focus range")
+        c.expect_dim(e.within.high, env, LENGTH, "a focus range")
+    _region_arg(c, e.region, env)
+    return t.LENGTH_T
+
+
+def _edge_type(c: _Checker, e: ast.Edge, env: Env) -> t.Type:
+    _region_arg(c, e.region, env)
+    return t.EDGE
+
+
+def _seek_type(c: _Checker, e: ast.Seek, env: Env) -> t.Type:
+    c.check_axis_free(e.axis, e.span, env, "seeking along it")
+    c.expect_dim(e.step, env, LENGTH, "a seek step")
+    c.expect_dim(e.travel, env, LENGTH, "a seek travel")
+    return t.EDGE
+
+
+def _number_type(c: _Checker, e: ast.Number, env: Env) -> t.Type:
+    if e.unit is None:
+        return t.NUMBER
+    try:
+        return t.QuantityT(lookup_unit(e.unit).dimension)
+    except DimensionError as exc:
+        c.error(str(exc), e.span)
+        return t.QuantityT(None)
+
+
+_EXPRESSION_TYPES: dict[type[Any], ExpressionType] = {
+    ast.Number: _number_type,
+    ast.String: lambda c, e, env: t.STRING,
+    ast.Bool: lambda c, e, env: t.BOOL,
+    ast.Name: lambda c, e, env: c.use(e.id, e.span, env),
+    ast.VectorExpr: _vector_type,
+    ast.ListExpr: _list_type,
+    ast.Unary: _unary_type,
+    ast.Binary: _binary_type,
+    ast.Attribute: _attribute_type,
+    ast.Index: _index_type,
+    ast.Call: _call_type,
+    ast.Reading: _reading_type,
+    ast.Focus: _focus_type,
+    ast.Edge: _edge_type,
+    ast.Seek: _seek_type,
+}
+
+
+# ---------------------------------------------------------------- entry point
+
+
+def check(unit: ProgramUnit, overrides: Mapping[str, str] | None = None,
+          limits: Mapping[str, AxisLimits] | None = None) -> CheckResult:
+    """Check a loaded program; `overrides` are `--set` texts, `limits` the machine's travel."""
+    checker = _Checker(unit, limits)
+    name = checker.run(overrides or {})
+    diagnostics = sorted(checker.diagnostics, key=Diagnostic.sort_key)
+    if any(d.is_error for d in diagnostics):
+        return CheckResult(None, diagnostics)
+    program = CheckedProgram(unit, name, dict(checker.params), dict(checker.procedures))
+    return CheckResult(program, diagnostics)

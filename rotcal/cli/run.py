@@ -1,0 +1,150 @@
+"""`rotcal run PROGRAM`: check, then run on a machine, leaving a complete run record.
+
+Exit status: 0 done and every check passed, 1 invalid program (nothing moved), 3 aborted
+(partial record kept), 4 done with a failed check.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import sys
+import time
+from pathlib import Path
+from typing import Any, TextIO
+
+import rotcal
+import rotcal.vision
+from rotcal import ast
+from rotcal.cli.common import UsageError, load_and_check, parse_sets
+from rotcal.cli.machines import MachineChoice, add_machine_arguments
+from rotcal.interpreter import Interpreter, RunOutcome
+from rotcal.machine import MachineError
+from rotcal.record import RunRecord, value_json
+from rotcal.unparse import statement_head
+
+_SHOWN = (ast.Move, ast.Rotate, ast.Home, ast.Capture, ast.ExprStmt, ast.Assign, ast.Report,
+          ast.CheckWithin, ast.CheckBetween, ast.SaveCalibration, ast.Lock, ast.Unlock)
+
+
+def add_parser(subparsers: Any) -> None:
+    p: argparse.ArgumentParser = subparsers.add_parser(
+        "run", help="run a program on the virtual machine or a configured one",
+        description="Check a program, then run it. Exit status: 0 done and every check "
+                    "passed, 1 invalid program (nothing moved), 3 aborted (partial record "
+                    "kept), 4 done with a failed check.")
+    p.add_argument("program", type=Path, metavar="PROGRAM")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
+                   help="a parameter value with its unit, e.g. L=20.0012mm")
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help="where the run record goes; default runs/<UTC time>-<program name>")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    add_machine_arguments(p)
+    p.set_defaults(func=run_program)
+
+
+class _ProgressPrinter:
+    """Statement, line and elapsed time: one updating line on a terminal, else plain lines."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+        self.tty = stream.isatty()
+
+    def __call__(self, statement: ast.Stmt, elapsed_s: float) -> None:
+        if not isinstance(statement, _SHOWN):
+            return
+        text = (f"[{elapsed_s:8.1f} s] {statement.span.file}:{statement.span.line}: "
+                f"{statement_head(statement)}")
+        if self.tty:
+            self.stream.write("\r\x1b[K" + text)
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def done(self) -> None:
+        if self.tty:
+            self.stream.write("\r\x1b[K")
+            self.stream.flush()
+
+
+def _default_out(name: str) -> Path:
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in name) or "program"
+    return Path("runs") / f"{stamp}-{safe}"
+
+
+def run_program(args: argparse.Namespace) -> int:
+    try:
+        overrides = parse_sets(args.sets)
+        choice = MachineChoice.from_args(args)
+        limits = choice.limits(args.program)
+    except UsageError as exc:
+        print(f"rotcal run: error: {exc}", file=sys.stderr)
+        return 1
+    checked = load_and_check(args.program, overrides, limits)
+    checked.show()
+    if checked.program is None:
+        print("rotcal run: the program has errors; nothing was moved", file=sys.stderr)
+        return 1
+    program = checked.program
+    try:
+        machine, machine_provenance = choice.build(args.program)
+    except (UsageError, MachineError) as exc:
+        print(f"rotcal run: error: {exc}", file=sys.stderr)
+        return 3
+    out = args.out or _default_out(program.name)
+    root_text = checked.sources.get(str(args.program), "")
+    provenance = {
+        "program": program.name,
+        "program_file": str(args.program),
+        "program_text": root_text,
+        "program_sha256": hashlib.sha256(root_text.encode("utf-8")).hexdigest(),
+        "included_files": {name: {"sha256": hashlib.sha256(text.encode()).hexdigest(),
+                                  "text": text}
+                           for name, text in checked.sources.items()
+                           if name != str(args.program)},
+        "parameters": {k: value_json(v, k) for k, v in program.params.items()},
+        "overrides": overrides,
+        "rotcal_version": rotcal.__version__,
+        "start_time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        **machine_provenance,
+    }
+    record = RunRecord(out, provenance)
+    progress = None if args.quiet else _ProgressPrinter(sys.stderr)
+    interpreter = Interpreter(program, machine, record, rotcal.vision, progress)
+    outcome = interpreter.run()
+    if progress is not None:
+        progress.done()
+    _summary(outcome, out, sys.stdout)
+    return outcome.exit_code
+
+
+def _summary(outcome: RunOutcome, out: Path, stream: TextIO) -> None:
+    result = outcome.result
+    for name, entry in result["values"].items():
+        print(f"{name} = {_shown(entry)}", file=stream)
+    for c in result["checks"]:
+        verdict = "pass" if c["passed"] else "FAIL"
+        print(f"check {c['name']}: {c['value']:.6g} {c['unit']} in [{c['lower']:.6g}, "
+              f"{c['upper']:.6g}] {c['unit']}: {verdict}", file=stream)
+    if outcome.error is not None:
+        e = outcome.error
+        print(f"{e['file']}:{e['line']}:{e['column']}: error: {e['message']}", file=sys.stderr)
+        print(f"run aborted; partial record in {out}", file=sys.stderr)
+    else:
+        machine_time = result["provenance"].get("machine_time_s", 0.0)
+        print(f"run {outcome.status} ({machine_time:.1f} s machine time); record in {out}",
+              file=stream)
+
+
+def _shown(entry: dict[str, Any]) -> str:
+    value, unit = entry["value"], entry.get("unit")
+    if isinstance(value, float):
+        text = f"{value:.6f}"
+    elif isinstance(value, list) and all(isinstance(v, float) for v in value):
+        text = "(" + ", ".join(f"{v:.6f}" for v in value) + ")"
+    else:
+        text = str(value)
+    return text if unit in (None, "1") else f"{text} {unit}"
+
+

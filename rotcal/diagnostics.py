@@ -1,0 +1,77 @@
+"""Diagnostics: errors and warnings with positions, and how they are shown to a user.
+
+Errors are values with spans until the edge of the program (the CLI), where they become
+`FILE:LINE:COL: error: MESSAGE`, the source line, and a caret under the column.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from rotcal.ast import Span
+
+Severity = Literal["error", "warning"]
+_SHOWN_LINE_CHARS = 120  # a longer source line is shown as a window around the column
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    severity: Severity
+    message: str
+    span: Span
+
+    @property
+    def is_error(self) -> bool:
+        return self.severity == "error"
+
+    def sort_key(self) -> tuple[str, int, int, str]:
+        return (self.span.file, self.span.line, self.span.column, self.message)
+
+
+class RotcalSyntaxError(Exception):
+    """The one exception the parser raises for text it cannot read as a program."""
+
+    def __init__(self, diagnostic: Diagnostic, source: str | None = None) -> None:
+        self.diagnostic = diagnostic
+        self.source = source
+        super().__init__(f"{diagnostic.span}: {diagnostic.message}")
+
+    def render(self) -> str:
+        return render(self.diagnostic, self.source)
+
+
+def render(diagnostic: Diagnostic, source: str | None) -> str:
+    """The diagnostic as a user sees it: the located message, then the line and a caret."""
+    span = diagnostic.span
+    text = f"{span.file}:{span.line}:{span.column}: {diagnostic.severity}: {diagnostic.message}"
+    line = _source_line(source, span.line)
+    if line is None:
+        return text
+    column = max(span.column, 1)
+    shown, caret_at = _window(line, column)
+    return f"{text}\n    {shown}\n    {' ' * caret_at}^"
+
+
+def _source_line(source: str | None, line_number: int) -> str | None:
+    if source is None or line_number < 1:
+        return None
+    start = 0
+    for _ in range(line_number - 1):
+        start = source.find("\n", start) + 1
+        if start == 0:
+            return None
+    end = source.find("\n", start)
+    return source[start:] if end < 0 else source[start:end]
+
+
+def _window(line: str, column: int) -> tuple[str, int]:
+    """A printable excerpt of `line` around `column` and the caret's place in it."""
+    start = 0
+    if len(line) > _SHOWN_LINE_CHARS:
+        start = max(0, min(column - 1 - _SHOWN_LINE_CHARS // 2, len(line) - _SHOWN_LINE_CHARS))
+    excerpt = line[start : start + _SHOWN_LINE_CHARS]
+    excerpt = "".join(c if c.isprintable() else " " for c in excerpt)
+    prefix = "…" if start > 0 else ""
+    suffix = "…" if start + _SHOWN_LINE_CHARS < len(line) else ""
+    return prefix + excerpt + suffix, len(prefix) + min(column - 1 - start, len(excerpt))

@@ -1,0 +1,500 @@
+"""Runs a checked program against a Machine: a tree walk, one handler per statement type.
+
+The interpreter owns scopes and calls, units and locks at run time, the journal, and a clean
+abort: any error stops motion, keeps everything measured so far, and records where it
+happened. It holds no physics and no image code: machine actions go through the `Machine`
+protocol, image measurements through a `Vision` object.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy.typing as npt
+
+from rotcal import ast
+from rotcal.check import CheckedProgram
+from rotcal.evaluate import Evaluator, LocatedError
+from rotcal.machine import Frame, Machine, MachineError
+from rotcal.record import CheckEntry, RunRecord, shown_unit, value_json
+from rotcal.units import ANGLE, DIMENSIONLESS, LENGTH, PIXEL, Dimension, Quantity
+from rotcal.values import (
+    EvalError,
+    Record,
+    Region,
+    Value,
+    Vector,
+    kind_of,
+    quantity,
+    sequence,
+    truth,
+    whole_number,
+)
+from rotcal.vision.types import (
+    EdgeMeasurement,
+    FocusResult,
+    NoEdgeError,
+    Orientation,
+    Polarity,
+    VisionError,
+)
+from rotcal.vision.types import Region as PixelRegion
+
+MAX_CALL_DEPTH = 64
+MAX_SEEK_STEPS = 10_000
+
+
+class FocusStage(Protocol):
+    def move_to(self, position_mm: float) -> None: ...
+
+    def capture(self) -> npt.NDArray[Any]: ...
+
+
+class Vision(Protocol):
+    """The image measurements the language's vision statements need."""
+
+    def measure_edge(self, image: npt.NDArray[Any], orientation: Orientation, *,
+                     region: PixelRegion | None = None,
+                     polarity: Polarity | None = None) -> EdgeMeasurement: ...
+
+    def autofocus(self, stage: FocusStage, lower_mm: float, upper_mm: float, *,
+                  region: PixelRegion | None = None) -> FocusResult: ...
+
+
+class RunError(Exception):
+    """The program cannot go on; `span` is the statement or expression at fault."""
+
+    def __init__(self, message: str, span: ast.Span) -> None:
+        self.message = message
+        self.span = span
+        super().__init__(f"{span}: {message}")
+
+
+@dataclass
+class RunOutcome:
+    status: str  # "completed" or "aborted"
+    error: dict[str, Any] | None
+    checks_failed: int
+    result: dict[str, Any]
+
+    @property
+    def exit_code(self) -> int:
+        if self.status != "completed":
+            return 3
+        return 4 if self.checks_failed else 0
+
+
+class _Return(Exception):
+    def __init__(self, value: Value | None) -> None:
+        self.value = value
+
+
+Progress = Callable[[ast.Stmt, float], None]
+
+
+@dataclass
+class _Scope:
+    variables: dict[str, Value] = field(default_factory=dict)
+
+
+class Interpreter:
+    def __init__(self, program: CheckedProgram, machine: Machine, record: RunRecord,
+                 vision: Vision, progress: Progress | None = None) -> None:
+        self.program = program
+        self.machine = machine
+        self.record = record
+        self.vision = vision
+        self.progress = progress
+        self.scopes: list[_Scope] = [_Scope()]
+        self.locked: dict[str, ast.Span] = {}
+        self.last_frame: Frame | None = None
+        self.current: ast.Stmt | None = None
+        self.evaluate = Evaluator(self._lookup, self)
+        self._started = time.monotonic()
+        self._clock0 = 0.0
+        self._handlers: dict[type[Any], Callable[[Any], None]] = {
+            ast.ProgramHeader: _nothing, ast.Param: _nothing, ast.Procedure: _nothing,
+            ast.Include: self._include, ast.Return: self._return, ast.Assign: self._assign,
+            ast.Append: self._append, ast.Move: self._move, ast.Rotate: self._rotate,
+            ast.Home: self._home, ast.Lock: self._lock, ast.Unlock: self._unlock,
+            ast.Capture: self._capture, ast.ExprStmt: lambda s: self.evaluate(s.value),
+            ast.Repeat: self._repeat, ast.For: self._for, ast.If: self._if,
+            ast.Report: self._report, ast.CheckWithin: self._check_within,
+            ast.CheckBetween: self._check_between, ast.Assert: self._assert,
+            ast.SaveCalibration: self._save,
+        }
+
+    # ------------------------------------------------------------ running
+    def run(self) -> RunOutcome:
+        self._clock0 = self.machine.clock_s()
+        self.record.journal("start", program=self.program.name,
+                            params={k: value_json(v, k) for k, v in self.program.params.items()})
+        error: dict[str, Any] | None = None
+        try:
+            for axis in ("X", "Y", "Z"):
+                if self.machine.axes.is_locked(axis):
+                    self.machine.axes.unlock(axis)
+            self._block(self.program.unit.root.statements)
+        except BaseException as exc:
+            error = self._abort(exc)
+            if not isinstance(exc, Exception | KeyboardInterrupt):
+                raise
+        status = "aborted" if error else "completed"
+        machine_time = self.machine.clock_s() - self._clock0
+        self.record.journal("end", status=status, machine_time_s=machine_time)
+        self.record.provenance["machine_time_s"] = machine_time
+        self.record.provenance["wall_time_s"] = time.monotonic() - self._started
+        result = self.record.finish(status, error=error)
+        failed = sum(1 for c in self.record.checks if not c.passed)
+        return RunOutcome(status, error, failed, result)
+
+    def _abort(self, exc: BaseException) -> dict[str, Any]:
+        self.machine.stop()
+        span = self.current.span if self.current is not None else ast.NO_SPAN
+        if isinstance(exc, RunError | LocatedError):
+            message, span = exc.message, exc.span
+        elif isinstance(exc, MachineError):
+            message = f"machine error: {exc}"
+        elif isinstance(exc, VisionError):
+            message = f"vision: {exc}"
+        elif isinstance(exc, KeyboardInterrupt):
+            message = "interrupted by the user"
+        else:
+            message = f"internal error ({type(exc).__name__}: {exc}); please report it"
+            self.record.journal("internal_error", traceback=traceback.format_exc())
+        error = {"message": message, "file": span.file, "line": span.line,
+                 "column": span.column}
+        self.record.journal("abort", **error)
+        return error
+
+    def _block(self, statements: Iterable[ast.Stmt]) -> None:
+        for statement in statements:
+            self.current = statement
+            if self.progress is not None:
+                self.progress(statement, time.monotonic() - self._started)
+            try:
+                self._handlers[type(statement)](statement)
+            except EvalError as exc:
+                raise RunError(str(exc), statement.span) from None
+
+    # ------------------------------------------------------------ names and calls
+    def _lookup(self, name: ast.Name) -> Value:
+        scope = self.scopes[-1].variables
+        if name.id in scope:
+            return scope[name.id]
+        if name.id in self.program.params:
+            return self.program.params[name.id]
+        raise RunError(f"'{name.id}' has no value here (it is set on a path not taken)",
+                       name.span)
+
+    def _set(self, name: str, value: Value) -> None:
+        self.scopes[-1].variables[name] = value
+
+    def call_procedure(self, node: ast.Call, args: list[Value]) -> Value:
+        procedure = self.program.procedures[node.func]
+        if len(self.scopes) > MAX_CALL_DEPTH:
+            raise RunError(f"procedures call each other more than {MAX_CALL_DEPTH} deep",
+                           node.span)
+        self.scopes.append(_Scope(dict(zip(procedure.params, args, strict=True))))
+        caller = self.current
+        self.record.journal("call", procedure=node.func, line=node.span.line)
+        try:
+            self._block(procedure.body)
+        except _Return as ret:
+            return ret.value if ret.value is not None else ()
+        finally:
+            self.scopes.pop()
+            self.current = caller
+        return ()
+
+    # ------------------------------------------------------------ statements
+    def _include(self, s: ast.Include) -> None:
+        included = self.program.unit.include_of(s)
+        if included is not None:
+            self._block(included.statements)
+
+    def _return(self, s: ast.Return) -> None:
+        raise _Return(None if s.value is None else self.evaluate(s.value))
+
+    def _assign(self, s: ast.Assign) -> None:
+        self._set(s.name, self.evaluate(s.value))
+
+    def _append(self, s: ast.Append) -> None:
+        current = sequence(self._lookup(ast.Name(id=s.name, span=s.span)), f"'{s.name}'")
+        self._set(s.name, (*current, self.evaluate(s.value)))
+
+    def _length(self, expr: ast.Expr, what: str) -> float:
+        q = self.evaluate.quantity(expr, what)
+        if q.dim != LENGTH:
+            raise RunError(f"{what} must be a length, not {q}", expr.span)
+        return float(q.value)
+
+    def move_axes(self, targets_mm: Mapping[str, float], span: ast.Span) -> None:
+        for axis in targets_mm:
+            if axis in self.locked:
+                raise RunError(f"axis {axis} is locked (since line {self.locked[axis].line})",
+                               span)
+        self.record.journal("move", line=span.line, targets_mm=dict(targets_mm))
+        self.machine.axes.move_to(targets_mm)
+
+    def _move(self, s: ast.Move) -> None:
+        targets: dict[str, float] = {}
+        for target in s.targets:
+            value = self._length(target.value, f"the move of {target.axis}")
+            if target.mode == "by":
+                value += self.machine.axes.read(target.axis)
+            targets[target.axis] = value
+        self.move_axes(targets, s.span)
+
+    def _rotate(self, s: ast.Rotate) -> None:
+        q = self.evaluate.quantity(s.value, "a table rotation")
+        if q.dim != ANGLE:
+            raise RunError(f"a table rotation must be an angle, not {q}", s.value.span)
+        angle = math.degrees(q.value)
+        if s.mode == "by":
+            angle += self.machine.table.read_angle()
+        self.record.journal("rotate", line=s.span.line, target_deg=angle)
+        self.machine.table.rotate_to(angle)
+
+    def _home(self, s: ast.Home) -> None:
+        if self.locked:
+            axes = ", ".join(sorted(self.locked))
+            raise RunError(f"cannot home while {axes} is locked", s.span)
+        self.record.journal("home", line=s.span.line)
+        self.machine.axes.home()
+        self.machine.table.home()
+
+    def _lock(self, s: ast.Lock) -> None:
+        for axis in s.axes:
+            self.machine.axes.lock(axis)
+            self.locked[axis] = s.span
+        self.record.journal("lock", line=s.span.line, axes=list(s.axes))
+
+    def _unlock(self, s: ast.Unlock) -> None:
+        for axis in s.axes:
+            self.machine.axes.unlock(axis)
+            self.locked.pop(axis, None)
+        self.record.journal("unlock", line=s.span.line, axes=list(s.axes))
+
+    def grab(self, span: ast.Span, save: bool) -> Frame:
+        frame = self.machine.camera.capture()
+        self.last_frame = frame
+        image = self.record.save_image(frame.pixels) if save else None
+        self.record.journal("capture", line=span.line, image=image,
+                            readings_mm=dict(frame.readings_mm), table_deg=frame.table_deg)
+        return frame
+
+    def _capture(self, s: ast.Capture) -> None:
+        self.grab(s.span, save=True)
+
+    def _repeat(self, s: ast.Repeat) -> None:
+        count = whole_number(self.evaluate(s.count), "the repeat count")
+        for i in range(count):
+            if s.var is not None:
+                self._set(s.var, Quantity(float(i)))
+            self._block(s.body)
+
+    def _for(self, s: ast.For) -> None:
+        for item in sequence(self.evaluate(s.iterable), "what 'for' runs over"):
+            self._set(s.var, item)
+            self._block(s.body)
+
+    def _if(self, s: ast.If) -> None:
+        for branch in s.branches:
+            if truth(self.evaluate(branch.condition), "a condition"):
+                self._block(branch.body)
+                return
+        if s.orelse is not None:
+            self._block(s.orelse)
+
+    def _report(self, s: ast.Report) -> None:
+        for name in s.names:
+            value = self._lookup(ast.Name(id=name, span=s.span))
+            self.record.report(name, value)
+            self.record.journal("report", line=s.span.line, name=name,
+                                **self.record.values[name])
+
+    def _record_check(self, s: ast.Stmt, name: str, nominal: Quantity | None, low: Quantity,
+                      high: Quantity) -> None:
+        value = quantity(self._lookup(ast.Name(id=name, span=s.span)), f"'{name}'")
+        for bound in (low, high, *([nominal] if nominal else [])):
+            if bound.dim != value.dim:
+                raise RunError(f"'{name}' is {kind_of(value)} but a limit is {kind_of(bound)}",
+                               s.span)
+        unit, factor = shown_unit(name, value.dim)
+
+        def show(q: Quantity) -> float:
+            return q.value / factor
+
+        entry = CheckEntry(
+            name=name, value=show(value), nominal=None if nominal is None else show(nominal),
+            lower=show(low), upper=show(high), unit=unit,
+            passed=low.value <= value.value <= high.value, line=s.span.line)
+        self.record.check(entry)
+        self.record.journal("check", **entry.to_json())
+
+    def _check_within(self, s: ast.CheckWithin) -> None:
+        nominal = self.evaluate.quantity(s.nominal, "a nominal value")
+        tolerance = self.evaluate.quantity(s.tolerance, "a tolerance")
+        if tolerance.value < 0:
+            raise RunError(f"a tolerance cannot be negative ({tolerance})", s.tolerance.span)
+        low = Quantity(nominal.value - tolerance.value, nominal.dim)
+        high = Quantity(nominal.value + tolerance.value, nominal.dim)
+        self._record_check(s, s.name, nominal, low, high)
+
+    def _check_between(self, s: ast.CheckBetween) -> None:
+        low = self.evaluate.quantity(s.low, "a lower limit")
+        high = self.evaluate.quantity(s.high, "an upper limit")
+        self._record_check(s, s.name, None, low, high)
+
+    def _assert(self, s: ast.Assert) -> None:
+        if not truth(self.evaluate(s.condition), "an assertion"):
+            raise RunError(f"assertion failed: {s.message}", s.span)
+
+    def _save(self, s: ast.SaveCalibration) -> None:
+        calibration: dict[str, Any] = {}
+        for item in s.items:
+            value = self.evaluate(item.value)
+            if item.name == "origin":
+                calibration["origin_mm"] = _vector(value, LENGTH, "origin", item.span)
+            elif item.name == "direction":
+                d = _vector(value, DIMENSIONLESS, "direction", item.span)
+                norm = math.sqrt(sum(c * c for c in d))
+                if norm == 0:
+                    raise RunError("a calibration's direction cannot be zero", item.span)
+                calibration["direction"] = [c / norm for c in d]
+            else:
+                calibration[item.name] = value_json(value, item.name)
+        self.record.calibration = calibration
+        self.record.journal("save_calibration", line=s.span.line, calibration=calibration)
+
+    # ------------------------------------------------------------ machine expressions
+    def reading(self, node: ast.Reading) -> Value:
+        if node.axis == "table":
+            return Quantity(math.radians(self.machine.table.read_angle()), ANGLE)
+        return Quantity(self.machine.axes.read(node.axis), LENGTH)
+
+    def _region(self, expr: ast.Expr | None) -> PixelRegion | None:
+        if expr is None:
+            return None
+        value = self.evaluate(expr)
+        if not isinstance(value, Region):
+            raise RunError(f"a region is made with region(u0, v0, u1, v1), not "
+                           f"{kind_of(value)}", expr.span)
+        return PixelRegion(value.u0, value.v0, value.u1, value.v1)
+
+    def focus(self, node: ast.Focus, evaluator: Evaluator) -> Value:
+        if node.axis in self.locked:
+            raise RunError(f"axis {node.axis} is locked; focus needs it free", node.span)
+        if isinstance(node.within, ast.AroundHere):
+            half = self._length(node.within.half_width, "a focus range")
+            centre = self.machine.axes.read(node.axis)
+            lower, upper = centre - abs(half), centre + abs(half)
+        else:
+            ends = (self._length(node.within.low, "a focus range"),
+                    self._length(node.within.high, "a focus range"))
+            lower, upper = min(ends), max(ends)
+        if upper <= lower:
+            raise RunError("a focus range must have a positive width", node.span)
+        region = self._region(node.region)
+        stage = _AxisStage(self, node.axis, node.span)
+        try:
+            result = self.vision.autofocus(stage, lower, upper, region=region)
+        except VisionError as exc:
+            raise RunError(f"focus along {node.axis}: {exc}", node.span) from None
+        best = self.machine.axes.read(node.axis)
+        self.record.journal(
+            "focus", line=node.span.line, axis=node.axis, lower_mm=lower, upper_mm=upper,
+            best_mm=result.best_position_mm, reading_mm=best, captures=result.captures,
+            model=result.model,
+            samples=[[s.position_mm, s.measure] for s in result.samples])
+        return Quantity(best, LENGTH)
+
+    def _measure(self, frame: Frame, orientation: Orientation, polarity: Polarity | None,
+                 region: PixelRegion | None) -> EdgeMeasurement:
+        return self.vision.measure_edge(frame.pixels, orientation, region=region,
+                                        polarity=polarity)
+
+    def edge(self, node: ast.Edge, evaluator: Evaluator) -> Value:
+        if self.last_frame is None:
+            raise RunError("no image yet: 'capture' (or focus, or seek) before 'edge'",
+                           node.span)
+        region = self._region(node.region)
+        try:
+            found = self._measure(self.last_frame, node.orientation, node.polarity, region)
+        except VisionError as exc:
+            raise RunError(f"edge {node.orientation}: {exc}", node.span) from None
+        return self._edge_value(found, node.span)
+
+    def seek(self, node: ast.Seek, evaluator: Evaluator) -> Value:
+        if node.axis in self.locked:
+            raise RunError(f"axis {node.axis} is locked; seek needs it free", node.span)
+        step = self._length(node.step, "a seek step")
+        travel = abs(self._length(node.travel, "a seek travel"))
+        if step == 0:
+            raise RunError("a seek step cannot be zero", node.step.span)
+        start = self.machine.axes.read(node.axis)
+        steps = 0
+        while True:
+            frame = self.grab(node.span, save=False)
+            try:
+                found = self._measure(frame, node.orientation, node.polarity, None)
+            except NoEdgeError:
+                found = None
+            except VisionError as exc:
+                raise RunError(f"seek: {exc}", node.span) from None
+            if found is not None:
+                self.record.save_image(frame.pixels)
+                return self._edge_value(found, node.span)
+            steps += 1
+            if steps * abs(step) > travel + 1e-9 or steps > MAX_SEEK_STEPS:
+                raise RunError(
+                    f"seek {node.axis}: no {node.orientation} edge within {travel:g} mm of "
+                    f"{start:.4f} mm (stepped {steps - 1} time(s) by {step:g} mm)", node.span)
+            self.move_axes({node.axis: start + steps * step}, node.span)
+
+    def _edge_value(self, m: EdgeMeasurement, span: ast.Span) -> Value:
+        fields: dict[str, Value] = {
+            "offset": Quantity(m.offset_px, PIXEL),
+            "angle": Quantity(math.radians(m.angle_deg), ANGLE),
+            "contrast": Quantity(m.contrast),
+            "residual": Quantity(m.residual_px, PIXEL),
+            "points": Quantity(float(m.points_used)),
+            "polarity": m.polarity,
+        }
+        self.record.journal("edge", line=span.line, orientation=m.orientation,
+                            offset_px=m.offset_px, angle_deg=m.angle_deg, contrast=m.contrast,
+                            residual_px=m.residual_px, points_used=m.points_used,
+                            points_found=m.points_found, polarity=m.polarity)
+        return Record("edge", fields)
+
+
+def _vector(value: Value, dim: Dimension, what: str, span: ast.Span) -> list[float]:
+    if not isinstance(value, Vector) or value.dim != dim:
+        raise RunError(f"a calibration's {what} must be a vector, not {kind_of(value)}", span)
+    factor = dim.display_factor()
+    return [v / factor for v in value.values]
+
+
+def _nothing(statement: ast.Stmt) -> None:
+    """Declarations are handled by the checker; at run time they do nothing."""
+
+
+class _AxisStage:
+    """One axis and the camera, as the autofocus search sees them; every action journaled."""
+
+    def __init__(self, interpreter: Interpreter, axis: str, span: ast.Span) -> None:
+        self.interpreter = interpreter
+        self.axis = axis
+        self.span = span
+
+    def move_to(self, position_mm: float) -> None:
+        self.interpreter.move_axes({self.axis: position_mm}, self.span)
+
+    def capture(self) -> npt.NDArray[Any]:
+        return self.interpreter.grab(self.span, save=False).pixels

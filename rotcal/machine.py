@@ -1,0 +1,145 @@
+"""The Machine protocol: the only door from a program to hardware.
+
+The interpreter talks to a machine through these small, capability-shaped protocols
+(linear axes, rotary table, camera), so the virtual machine, real drivers and hybrids
+compose without inheritance. Every failure of a device is raised as `MachineError`,
+naming the device and what to check. Units: mm for lengths, deg for table angles,
+seconds for time, pixels for images.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+import numpy.typing as npt
+
+AXIS_NAMES: tuple[str, ...] = ("X", "Y", "Z")
+
+
+class MachineError(Exception):
+    """A device refused, failed or timed out.
+
+    `device` names the part (e.g. "CMM axis X", "rotary table 127.0.0.1:5020"),
+    `hint` says what a user should check.
+    """
+
+    def __init__(self, device: str, message: str, *, hint: str = "") -> None:
+        self.device = device
+        self.message = message
+        self.hint = hint
+        text = f"{device}: {message}"
+        if hint:
+            text += f" ({hint})"
+        super().__init__(text)
+
+
+@dataclass(frozen=True)
+class AxisLimits:
+    """Travel limits of one linear axis, in mm (inclusive)."""
+
+    lower_mm: float
+    upper_mm: float
+
+    def contains(self, position_mm: float) -> bool:
+        return self.lower_mm <= position_mm <= self.upper_mm
+
+
+@runtime_checkable
+class LinearAxes(Protocol):
+    """The CMM's X, Y, Z. Positions are scale readings in mm."""
+
+    @property
+    def names(self) -> tuple[str, ...]: ...
+
+    def limits(self, axis: str) -> AxisLimits: ...
+
+    def move_to(self, targets: Mapping[str, float]) -> None:
+        """Move the named axes together to absolute positions (mm) and wait until settled.
+
+        Raises MachineError for an unknown axis, a locked axis, or a target outside the
+        travel limits, before anything moves.
+        """
+        ...
+
+    def read(self, axis: str) -> float:
+        """The current scale reading of `axis`, mm."""
+        ...
+
+    def lock(self, axis: str) -> None: ...
+
+    def unlock(self, axis: str) -> None: ...
+
+    def is_locked(self, axis: str) -> bool: ...
+
+    def home(self) -> None: ...
+
+
+@runtime_checkable
+class RotaryTable(Protocol):
+    """The fourth axis. Positive angles turn counter-clockwise seen from above."""
+
+    def rotate_to(self, angle_deg: float) -> None:
+        """Turn to an absolute angle (deg) and wait until in position."""
+        ...
+
+    def read_angle(self) -> float:
+        """The encoder reading, deg."""
+        ...
+
+    def home(self) -> None: ...
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One captured image and what the machine read when it was taken."""
+
+    pixels: npt.NDArray[np.integer[Any]]  # (rows, columns) greyscale
+    bit_depth: int  # 8, 12 or 16 significant bits
+    readings_mm: Mapping[str, float] = field(default_factory=dict)
+    table_deg: float = 0.0
+
+
+@runtime_checkable
+class Camera(Protocol):
+    """The image probe. Its pixel size is the configured (nominal) one, not a truth."""
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, columns) of a frame."""
+        ...
+
+    @property
+    def pixel_size_mm(self) -> float:
+        """Nominal object-side pixel size k, mm/px (1.15e-3 for the paper's optics)."""
+        ...
+
+    def capture(self) -> Frame: ...
+
+
+@runtime_checkable
+class Machine(Protocol):
+    """A composed machine: axes, table, camera, a clock, and an emergency stop."""
+
+    @property
+    def axes(self) -> LinearAxes: ...
+
+    @property
+    def table(self) -> RotaryTable: ...
+
+    @property
+    def camera(self) -> Camera: ...
+
+    def stop(self) -> None:
+        """Stop all motion now (best effort; never raises)."""
+        ...
+
+    def clock_s(self) -> float:
+        """Machine time in seconds since the machine was made (simulated on a virtual one)."""
+        ...
+
+    def describe(self) -> dict[str, Any]:
+        """The configuration, for the run record's provenance (never a hidden truth)."""
+        ...

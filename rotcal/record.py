@@ -1,0 +1,142 @@
+"""The run record: `journal.jsonl` as it happens, `result.json` at the end, captured images.
+
+The journal is one JSON object per line, flushed as each is written, so an abort loses
+nothing. `result.json` is written atomically (a temporary file, then a rename), with the
+contract of the conventions: status, values, checks, calibration, provenance.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from rotcal.units import Dimension, Quantity, display_unit, lookup_unit, suffix_unit
+from rotcal.values import Record, Region, Value, Vector
+
+
+def shown_unit(name: str | None, dim: Dimension) -> tuple[str, float]:
+    """The unit a value named `name` is shown in and that unit's size in base units."""
+    unit = suffix_unit(name) if name else None
+    if unit is not None and lookup_unit(unit).dimension == dim:
+        return ("µm" if unit == "um" else unit), lookup_unit(unit).factor
+    return display_unit(dim), dim.display_factor()
+
+
+def value_json(value: Value, name: str | None = None) -> dict[str, Any]:
+    """A value as the run record holds it: `{"value": ..., "unit": ...}`."""
+    if isinstance(value, Quantity):
+        unit, factor = shown_unit(name, value.dim)
+        return {"value": value.value / factor, "unit": unit}
+    if isinstance(value, Vector):
+        unit, factor = shown_unit(name, value.dim)
+        return {"value": [v / factor for v in value.values], "unit": unit}
+    if isinstance(value, tuple):
+        items = [value_json(v, name) for v in value]
+        units = {i.get("unit") for i in items}
+        if len(units) == 1 and all(not isinstance(i["value"], dict) for i in items):
+            return {"value": [i["value"] for i in items], "unit": units.pop()}
+        return {"value": items, "unit": None}
+    if isinstance(value, Record):
+        return {"value": {k: value_json(v, k) for k, v in value.fields.items()},
+                "unit": None, "kind": value.kind}
+    if isinstance(value, Region):
+        return {"value": [value.u0, value.v0, value.u1, value.v1], "unit": "px"}
+    return {"value": value, "unit": None}
+
+
+def write_json_atomic(path: Path, data: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            json.dump(data, f, indent=2, ensure_ascii=False, allow_nan=False)
+            f.write("\n")
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+@dataclass
+class CheckEntry:
+    name: str
+    value: float
+    nominal: float | None
+    lower: float
+    upper: float
+    unit: str
+    passed: bool
+    line: int
+
+    def to_json(self) -> dict[str, Any]:
+        return {"name": self.name, "value": self.value, "nominal": self.nominal,
+                "lower": self.lower, "upper": self.upper, "unit": self.unit,
+                "passed": self.passed, "line": self.line}
+
+
+class RunRecord:
+    """Everything a run leaves behind, in `out_dir`."""
+
+    def __init__(self, out_dir: Path, provenance: Mapping[str, Any]) -> None:
+        self.out_dir = out_dir
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        (self.out_dir / "images").mkdir(exist_ok=True)
+        self.provenance = dict(provenance)
+        self.values: dict[str, dict[str, Any]] = {}
+        self.checks: list[CheckEntry] = []
+        self.calibration: dict[str, Any] | None = None
+        self.images = 0
+        self.started = time.time()
+        self._journal = open(self.out_dir / "journal.jsonl", "w", encoding="utf-8")  # noqa: SIM115
+
+    def journal(self, event: str, **fields: Any) -> None:
+        entry = {"t_s": round(time.time() - self.started, 6), "event": event, **fields}
+        self._journal.write(json.dumps(entry, ensure_ascii=False, default=str) + "\n")
+        self._journal.flush()
+
+    def save_image(self, pixels: npt.NDArray[np.integer[Any]]) -> str:
+        self.images += 1
+        relative = f"images/capture_{self.images:04d}.png"
+        if not cv2.imwrite(str(self.out_dir / relative), pixels):
+            raise OSError(f"cannot write {self.out_dir / relative}")
+        return relative
+
+    def report(self, name: str, value: Value) -> None:
+        self.values[name] = value_json(value, name)
+
+    def check(self, entry: CheckEntry) -> None:
+        self.checks.append(entry)
+
+    def finish(self, status: str, *, error: Mapping[str, Any] | None = None,
+               extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """Write result.json (atomically) and close the journal. Returns what was written."""
+        self.provenance["end_time"] = _iso(time.time())
+        self.provenance.setdefault("start_time", _iso(self.started))
+        result: dict[str, Any] = {"status": status}
+        if error is not None:
+            result["error"] = dict(error)
+        result["values"] = self.values
+        result["checks"] = [c.to_json() for c in self.checks]
+        if self.calibration is not None:
+            result["calibration"] = self.calibration
+        result.update(extra or {})
+        result["provenance"] = self.provenance
+        write_json_atomic(self.out_dir / "result.json", result)
+        self._journal.close()
+        return result
+
+
+def _iso(t: float) -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t))

@@ -1,0 +1,566 @@
+"""Program text → syntax tree (`rotcal.ast`), or one `RotcalSyntaxError` in a user's words.
+
+The grammar is data (`grammar/mprog.lark`), parsed LALR(1) with `strict=True`. The tree is
+built while parsing (lark's inline transformer), and nesting is bounded, so no input — binary
+bytes, a BOM, CRLF, 10,000 parentheses, a 10 MB line — can exhaust the stack or escape as
+anything but the syntax error.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+from importlib import resources
+from typing import Any, NoReturn
+
+import lark
+from lark import Token, Transformer
+from lark.exceptions import (
+    UnexpectedCharacters,
+    UnexpectedEOF,
+    UnexpectedInput,
+    UnexpectedToken,
+)
+
+from rotcal import ast
+from rotcal.diagnostics import Diagnostic, RotcalSyntaxError
+
+MAX_NESTING = 100
+"""Deepest nesting of expressions, or of blocks, that a program may use."""
+
+_TERMINAL_WORDS = {
+    "NAME": "a name",
+    "NUMBER": "a number",
+    "STRING": "a string in double quotes",
+    "UNIT": "a unit",
+    "AXIS": "an axis (X, Y or Z)",
+    "ORIENTATION": "'vertical' or 'horizontal'",
+    "POLARITY": "'rising' or 'falling'",
+    "COMPARE": "a comparison",
+    "PLUSMINUS": "'±'",
+    "_NL": "the end of the line",
+    "$END": "the end of the file",
+}
+_OPERATORS = {"+", "-", "*", "/", "^", ".", "[", "and", "or", "COMPARE", "UNIT"}
+
+
+class _TooDeep(Exception):
+    def __init__(self, span: ast.Span, what: str) -> None:
+        self.span = span
+        self.what = what
+
+
+@cache
+def _parser() -> lark.Lark:
+    grammar = resources.files("rotcal").joinpath("grammar/mprog.lark").read_text("utf-8")
+    return lark.Lark(
+        grammar,
+        parser="lalr",
+        lexer="contextual",
+        strict=True,
+        maybe_placeholders=True,
+        keep_all_tokens=True,
+        transformer=_ToAst(),
+    )
+
+
+def parse(text: str | bytes, file: str = "<text>") -> ast.Program:
+    """Parse a whole program. Returns its AST or raises `RotcalSyntaxError`."""
+    source = _normalise(text, file)
+    builder = _parser()
+    _ToAst.file = file
+    _ToAst.depth = {}
+    try:
+        program = builder.parse(source + "\n")
+    except _TooDeep as deep:
+        _fail(f"{deep.what} nested too deeply (more than {MAX_NESTING} levels)",
+              file, deep.span.line, deep.span.column, source)
+    except UnexpectedInput as exc:
+        _fail(_describe(exc, builder), file, *_position(exc, source), source)
+    except _LiteralError as bad:
+        _fail(bad.message, file, bad.token.line or 1, bad.token.column or 1, source)
+    finally:
+        _ToAst.depth = {}
+    assert isinstance(program, ast.Program)
+    return program
+
+
+def parse_expression(text: str, what: str = "<value>") -> ast.Expr:
+    """Parse a single expression (a `--set` value, say) by wrapping it as an assignment."""
+    program = parse(f"value = {text}", what)
+    statements = program.statements
+    if len(statements) != 1 or not isinstance(statements[0], ast.Assign):
+        raise RotcalSyntaxError(
+            Diagnostic("error", f"'{text}' is not a single value", ast.Span(file=what, line=1,
+                                                                             column=1)), text)
+    return statements[0].value
+
+
+def _normalise(text: str | bytes, file: str) -> str:
+    if isinstance(text, bytes):
+        try:
+            text = text.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            head = text[: exc.start]
+            line = head.count(b"\n") + 1
+            column = exc.start - (head.rfind(b"\n") + 1) + 1
+            _fail(f"the file is not UTF-8 text (byte 0x{text[exc.start]:02x} cannot be read)",
+                  file, line, column, None)
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    return text.replace("\r\n", "\n").replace("\r", "\n")
+
+
+def _fail(message: str, file: str, line: int, column: int, source: str | None) -> NoReturn:
+    span = ast.Span(file=file, line=line, column=column, end_line=line, end_column=column + 1)
+    raise RotcalSyntaxError(Diagnostic("error", message, span), source) from None
+
+
+def _position(exc: UnexpectedInput, source: str) -> tuple[int, int]:
+    line = exc.line if isinstance(exc.line, int) and exc.line > 0 else None
+    column = exc.column if isinstance(exc.column, int) and exc.column > 0 else None
+    if line is None or column is None:  # at the end of the input
+        lines = source.split("\n")
+        return len(lines), len(lines[-1]) + 1
+    return line, column
+
+
+def _describe(exc: UnexpectedInput, builder: lark.Lark) -> str:
+    if isinstance(exc, UnexpectedCharacters):
+        char = exc.char
+        if char == '"':
+            return "unterminated string: a string closes with \" on the same line"
+        shown = repr(char) if char.isprintable() else f"U+{ord(char):04X}"
+        return f"unexpected character {shown}" + _expected(exc.allowed, builder)
+    if isinstance(exc, UnexpectedToken):
+        token = exc.token
+        return f"unexpected {_token_words(token)}" + _expected(exc.accepts or exc.expected,
+                                                               builder)
+    if isinstance(exc, UnexpectedEOF):
+        return "unexpected end of the file" + _expected(exc.expected, builder)
+    return "the text cannot be read as a program"
+
+
+def _token_words(token: Token) -> str:
+    if token.type == "$END":
+        return "end of the file"
+    if token.type == "_NL":
+        return "end of the line"
+    value = str(token)
+    if len(value) > 40:
+        value = value[:37] + "..."
+    kind = {"NAME": "name ", "NUMBER": "number ", "STRING": "string ", "UNIT": "unit "}
+    return f"{kind.get(token.type, '')}'{value}'"
+
+
+def _expected(terminals: Any, builder: lark.Lark) -> str:
+    if not terminals:
+        return ""
+    words: set[str] = set()
+    operators = False
+    for name in terminals:
+        literal = _literal(name, builder)
+        if (literal or name) in _OPERATORS:
+            operators = True
+            continue
+        if name in _TERMINAL_WORDS:
+            words.add(_TERMINAL_WORDS[name])
+        elif literal is not None:
+            words.add(f"'{literal}'")
+        else:
+            words.add(name.lower())
+    ordered = sorted(words, key=lambda w: (w.startswith("the end"), w))
+    if operators:
+        ordered.insert(len([w for w in ordered if not w.startswith("the end")]), "an operator")
+    if len(ordered) > 8:
+        ordered = [*ordered[:7], "..."]
+    if len(ordered) == 1:
+        return f"; expected {ordered[0]}"
+    return f"; expected {', '.join(ordered[:-1])} or {ordered[-1]}"
+
+
+def _literal(name: str, builder: lark.Lark) -> str | None:
+    try:
+        pattern = builder.get_terminal(name).pattern
+    except KeyError:
+        return None
+    return pattern.value if pattern.type == "str" else None
+
+
+class _LiteralError(Exception):
+    def __init__(self, token: Token, message: str) -> None:
+        self.token = token
+        self.message = message
+
+
+_KEPT_TERMINALS = frozenset(
+    {"NAME", "NUMBER", "STRING", "UNIT", "AXIS", "ORIENTATION", "POLARITY", "COMPARE",
+     "PLUSMINUS"}
+)
+
+
+def _edges(child: Any) -> tuple[tuple[int, int], tuple[int, int]] | None:
+    if isinstance(child, Token):
+        if child.line is None or child.type == "_NL":
+            return None
+        return (child.line, child.column or 1), (child.end_line or child.line,
+                                                 child.end_column or 1)
+    if isinstance(child, ast.Node) and child.span.line:
+        return (child.span.line, child.span.column), (child.span.end_line,
+                                                      child.span.end_column)
+    if isinstance(child, tuple) and child:
+        first, last = _edges(child[0]), _edges(child[-1])
+        if first and last:
+            return first[0], last[1]
+    return None
+
+
+def _split(children: list[Any]) -> tuple[ast.Span, list[Any]]:
+    """The span covering all children, and the children with punctuation dropped.
+
+    The parser keeps every token (so a statement's span starts at its keyword); the
+    callbacks see only the meaningful ones.
+    """
+    edges = [e for e in map(_edges, children) if e is not None]
+    if edges:
+        (line, column), (end_line, end_column) = edges[0][0], edges[-1][1]
+        span = ast.Span(file=_ToAst.file, line=line, column=column, end_line=end_line,
+                        end_column=end_column)
+    else:
+        span = ast.Span(file=_ToAst.file)
+    kept = [c for c in children if not isinstance(c, Token) or c.type in _KEPT_TERMINALS]
+    return span, kept
+
+
+def _text(token: Token) -> str:
+    return str(token)
+
+
+def _unquote(token: Token) -> str:
+    body = str(token)[1:-1]
+    out: list[str] = []
+    chars = iter(body)
+    for c in chars:
+        if c != "\\":
+            out.append(c)
+            continue
+        nxt = next(chars, "")
+        out.append({"n": "\n", "t": "\t", '"': '"', "\\": "\\"}.get(nxt, "\\" + nxt))
+    return "".join(out)
+
+
+def _number(token: Token) -> float:
+    value = float(str(token))
+    if math.isinf(value):
+        raise _LiteralError(token, f"number '{token}' is too large")
+    return value
+
+
+class _ToAst(Transformer[Token, Any]):
+    """Builds AST nodes as the parser reduces; tracks nesting depth by node identity.
+
+    Every callback gets all the rule's children (tokens kept) and starts with `_split`.
+    """
+
+    file: str = "<text>"
+    depth: dict[int, int] = {}  # noqa: RUF012 - reset by parse() around each run
+
+    # --- nesting bookkeeping
+    def _nest(self, node: Any, children: list[Any], what: str) -> Any:
+        deepest = 0
+        for child in children:
+            for item in child if isinstance(child, tuple) else (child,):
+                deepest = max(deepest, self.depth.get(id(item), 0))
+        if deepest + 1 > MAX_NESTING:
+            raise _TooDeep(node.span, what)
+        self.depth[id(node)] = deepest + 1
+        return node
+
+    def _expr(self, node: ast.Expr, children: list[Any]) -> ast.Expr:
+        return self._nest(node, children, "expression")  # type: ignore[no-any-return]
+
+    def _block(self, node: ast.Stmt, bodies: list[Any]) -> ast.Stmt:
+        return self._nest(node, bodies, "block")  # type: ignore[no-any-return]
+
+    # --- structure
+    def start(self, children: list[Any]) -> ast.Program:
+        span, c = _split(children)
+        return ast.Program(statements=tuple(c), span=span)
+
+    def block(self, children: list[Any]) -> tuple[ast.Stmt, ...]:
+        return tuple(_split(children)[1])
+
+    def names(self, children: list[Any]) -> tuple[str, ...]:
+        return tuple(_text(t) for t in _split(children)[1])
+
+    def args(self, children: list[Any]) -> tuple[ast.Expr, ...]:
+        return tuple(_split(children)[1])
+
+    def axes(self, children: list[Any]) -> tuple[str, ...]:
+        return tuple(_text(t) for t in _split(children)[1])
+
+    def program_header(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        return ast.ProgramHeader(name=_unquote(c[0]), span=span)
+
+    def param_decl(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        description = None if c[2] is None else _unquote(c[2])
+        return ast.Param(name=_text(c[0]), default=c[1], description=description, span=span)
+
+    def include(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        return ast.Include(path=_unquote(c[0]), span=span)
+
+    def procedure(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        node = ast.Procedure(name=_text(c[0]), params=c[1] or (), body=c[2], span=span)
+        return self._block(node, [c[2]])
+
+    def return_stmt(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        return ast.Return(value=c[0], span=span)
+
+    def assignment(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        return ast.Assign(name=_text(c[0]), value=c[1], span=span)
+
+    def append(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        return ast.Append(name=_text(c[0]), value=c[1], span=span)
+
+    # --- motion
+    def move(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        return ast.Move(targets=tuple(c), span=span)
+
+    def _move_target(self, mode: str, children: list[Any]) -> ast.MoveTarget:
+        span, c = _split(children)
+        return ast.MoveTarget(axis=_text(c[0]), mode=mode, value=c[1],  # type: ignore[arg-type]
+                              span=span)
+
+    def move_to(self, children: list[Any]) -> ast.MoveTarget:
+        return self._move_target("to", children)
+
+    def move_by(self, children: list[Any]) -> ast.MoveTarget:
+        return self._move_target("by", children)
+
+    def rotate_to(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        return ast.Rotate(mode="to", value=c[0], span=span)
+
+    def rotate_by(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        return ast.Rotate(mode="by", value=c[0], span=span)
+
+    def home(self, children: list[Any]) -> ast.Stmt:
+        return ast.Home(span=_split(children)[0])
+
+    def lock(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        return ast.Lock(axes=c[0], span=span)
+
+    def unlock(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        return ast.Unlock(axes=c[0], span=span)
+
+    # --- vision
+    def capture(self, children: list[Any]) -> ast.Stmt:
+        return ast.Capture(span=_split(children)[0])
+
+    def action_stmt(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        return ast.ExprStmt(value=c[0], span=span)
+
+    def focus(self, children: list[Any]) -> ast.Expr:
+        span, c = _split(children)
+        node = ast.Focus(axis=_text(c[0]), within=c[1], region=c[2],  # type: ignore[arg-type]
+                         span=span)
+        within = c[1]
+        parts = [within.half_width] if isinstance(within, ast.AroundHere) else [within.low,
+                                                                               within.high]
+        return self._expr(node, [*parts, c[2]])
+
+    def around_here(self, children: list[Any]) -> ast.AroundHere:
+        span, c = _split(children)
+        return ast.AroundHere(half_width=c[1], span=span)
+
+    def between(self, children: list[Any]) -> ast.Between:
+        span, c = _split(children)
+        return ast.Between(low=c[0], high=c[1], span=span)
+
+    def edge(self, children: list[Any]) -> ast.Expr:
+        span, c = _split(children)
+        node = ast.Edge(orientation=_text(c[0]), polarity=c[1],  # type: ignore[arg-type]
+                        region=c[2], span=span)
+        return self._expr(node, c[2:])
+
+    def seek(self, children: list[Any]) -> ast.Expr:
+        span, c = _split(children)
+        node = ast.Seek(axis=_text(c[0]), step=c[1], orientation=_text(c[2]),  # type: ignore[arg-type]
+                        polarity=c[3], travel=c[4], span=span)
+        return self._expr(node, [c[1], c[4]])
+
+    def polarity(self, children: list[Any]) -> str:
+        return _text(_split(children)[1][0])
+
+    def in_region(self, children: list[Any]) -> ast.Expr:
+        return _split(children)[1][0]  # type: ignore[no-any-return]
+
+    # --- control
+    def call_stmt(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        args = c[1] or ()
+        call = self._expr(ast.Call(func=_text(c[0]), args=args, span=span), [args])
+        return ast.ExprStmt(value=call, span=span)
+
+    def repeat(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        return self._block(ast.Repeat(count=c[0], var=c[1], body=c[2], span=span), [c[2]])
+
+    def loop_var(self, children: list[Any]) -> str:
+        return _text(_split(children)[1][0])
+
+    def for_loop(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        node = ast.For(var=_text(c[0]), iterable=c[1], body=c[2], span=span)
+        return self._block(node, [c[2]])
+
+    def if_stmt(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        first = ast.Branch(condition=c[0], body=c[1], span=span)
+        elifs: list[ast.Branch] = list(c[2:-1])
+        orelse = c[-1]
+        node = ast.If(branches=(first, *elifs), orelse=orelse, span=span)
+        return self._block(node, [c[1], *[b.body for b in elifs], orelse or ()])
+
+    def elif_clause(self, children: list[Any]) -> ast.Branch:
+        span, c = _split(children)
+        return ast.Branch(condition=c[0], body=c[1], span=span)
+
+    def else_clause(self, children: list[Any]) -> tuple[ast.Stmt, ...]:
+        return _split(children)[1][0]  # type: ignore[no-any-return]
+
+    # --- results
+    def report(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        return ast.Report(names=c[0], span=span)
+
+    def check_within(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        return ast.CheckWithin(name=_text(c[0]), nominal=c[1], tolerance=c[3], span=span)
+
+    def check_between(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        return ast.CheckBetween(name=_text(c[0]), low=c[1], high=c[2], span=span)
+
+    def assert_stmt(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        return ast.Assert(condition=c[0], message=_unquote(c[1]), span=span)
+
+    def save(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        return ast.SaveCalibration(items=tuple(c), span=span)
+
+    def save_item(self, children: list[Any]) -> ast.SaveItem:
+        span, c = _split(children)
+        return ast.SaveItem(name=_text(c[0]), value=c[1], span=span)
+
+    # --- expressions
+    def _binary(self, op: str, children: list[Any]) -> ast.Expr:
+        span, c = _split(children)
+        left, right = c[0], c[-1]
+        node = ast.Binary(op=op, left=left, right=right, span=span)  # type: ignore[arg-type]
+        return self._expr(node, [left, right])
+
+    def or_op(self, children: list[Any]) -> ast.Expr:
+        return self._binary("or", children)
+
+    def and_op(self, children: list[Any]) -> ast.Expr:
+        return self._binary("and", children)
+
+    def compare(self, children: list[Any]) -> ast.Expr:
+        return self._binary(_text(_split(children)[1][1]), children)
+
+    def add(self, children: list[Any]) -> ast.Expr:
+        return self._binary("+", children)
+
+    def sub(self, children: list[Any]) -> ast.Expr:
+        return self._binary("-", children)
+
+    def mul(self, children: list[Any]) -> ast.Expr:
+        return self._binary("*", children)
+
+    def div(self, children: list[Any]) -> ast.Expr:
+        return self._binary("/", children)
+
+    def pow(self, children: list[Any]) -> ast.Expr:
+        return self._binary("^", children)
+
+    def _unary(self, op: str, children: list[Any]) -> ast.Expr:
+        span, c = _split(children)
+        node = ast.Unary(op=op, operand=c[0], span=span)  # type: ignore[arg-type]
+        return self._expr(node, c)
+
+    def not_op(self, children: list[Any]) -> ast.Expr:
+        return self._unary("not", children)
+
+    def neg(self, children: list[Any]) -> ast.Expr:
+        return self._unary("-", children)
+
+    def pos(self, children: list[Any]) -> ast.Expr:
+        return self._unary("+", children)
+
+    def field(self, children: list[Any]) -> ast.Expr:
+        span, c = _split(children)
+        node = ast.Attribute(target=c[0], name=_text(c[1]), span=span)
+        return self._expr(node, c[:1])
+
+    def index(self, children: list[Any]) -> ast.Expr:
+        span, c = _split(children)
+        return self._expr(ast.Index(target=c[0], index=c[1], span=span), c)
+
+    def call(self, children: list[Any]) -> ast.Expr:
+        span, c = _split(children)
+        args = c[1] or ()
+        return self._expr(ast.Call(func=_text(c[0]), args=args, span=span), [args])
+
+    def atom(self, children: list[Any]) -> ast.Expr:
+        """`( expr )`: the parentheses only group."""
+        return _split(children)[1][0]  # type: ignore[no-any-return]
+
+    def number(self, children: list[Any]) -> ast.Expr:
+        span, c = _split(children)
+        unit = None if c[1] is None else _text(c[1])
+        return ast.Number(value=_number(c[0]), unit=unit, span=span)
+
+    def string(self, children: list[Any]) -> ast.Expr:
+        span, c = _split(children)
+        return ast.String(value=_unquote(c[0]), span=span)
+
+    def true(self, children: list[Any]) -> ast.Expr:
+        return ast.Bool(value=True, span=_split(children)[0])
+
+    def false(self, children: list[Any]) -> ast.Expr:
+        return ast.Bool(value=False, span=_split(children)[0])
+
+    def name(self, children: list[Any]) -> ast.Expr:
+        span, c = _split(children)
+        return ast.Name(id=_text(c[0]), span=span)
+
+    def vector(self, children: list[Any]) -> ast.Expr:
+        span, c = _split(children)
+        items = (c[0], *c[1])
+        return self._expr(ast.VectorExpr(items=items, span=span), [items])
+
+    def list(self, children: list[Any]) -> ast.Expr:
+        span, c = _split(children)
+        items = c[0] or ()
+        return self._expr(ast.ListExpr(items=items, span=span), [items])
+
+    def reading(self, children: list[Any]) -> ast.Expr:
+        span, c = _split(children)
+        return ast.Reading(axis=_text(c[0]), span=span)  # type: ignore[arg-type]
+
+    def reading_table(self, children: list[Any]) -> ast.Expr:
+        return ast.Reading(axis="table", span=_split(children)[0])

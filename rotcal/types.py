@@ -1,0 +1,125 @@
+"""Static types the checker infers for expressions (what is known before anything moves).
+
+A dimension of None means "a quantity of a dimension not known statically"; `UNKNOWN`
+means nothing is known. The checker reports a problem only where the types it knows
+make the problem certain; the interpreter checks the rest at run time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from rotcal.units import ANGLE, DIMENSIONLESS, LENGTH, PIXEL, Dimension, display_unit
+
+
+class Type:
+    def describe(self) -> str:
+        return "a value"
+
+
+@dataclass(frozen=True)
+class Unknown(Type):
+    """Nothing is known statically."""
+
+
+@dataclass(frozen=True)
+class QuantityT(Type):
+    dim: Dimension | None = None
+
+    def describe(self) -> str:
+        if self.dim is None:
+            return "a quantity"
+        unit = display_unit(self.dim)
+        return "a number" if unit == "1" else f"a quantity in {unit}"
+
+
+@dataclass(frozen=True)
+class VectorT(Type):
+    dim: Dimension | None = None
+
+    def describe(self) -> str:
+        return "a vector" if self.dim is None else f"a vector in {display_unit(self.dim)}"
+
+
+@dataclass(frozen=True)
+class ListT(Type):
+    item: Type = Unknown()
+
+    def describe(self) -> str:
+        return "a list"
+
+
+@dataclass(frozen=True)
+class BoolT(Type):
+    def describe(self) -> str:
+        return "a truth value"
+
+
+@dataclass(frozen=True)
+class StringT(Type):
+    def describe(self) -> str:
+        return "a string"
+
+
+@dataclass(frozen=True)
+class RegionT(Type):
+    def describe(self) -> str:
+        return "a region"
+
+
+@dataclass(frozen=True)
+class RecordT(Type):
+    kind: str
+    fields: tuple[tuple[str, Type], ...]
+
+    def field(self, name: str) -> Type | None:
+        return dict(self.fields).get(name)
+
+    def describe(self) -> str:
+        return f"an {self.kind} result" if self.kind[0] in "aeiou" else f"a {self.kind} result"
+
+
+@dataclass(frozen=True)
+class NothingT(Type):
+    def describe(self) -> str:
+        return "nothing"
+
+
+UNKNOWN = Unknown()
+BOOL = BoolT()
+STRING = StringT()
+REGION = RegionT()
+NOTHING = NothingT()
+NUMBER = QuantityT(DIMENSIONLESS)
+LENGTH_T = QuantityT(LENGTH)
+ANGLE_T = QuantityT(ANGLE)
+PIXEL_T = QuantityT(PIXEL)
+
+EDGE = RecordT(
+    "edge",
+    (
+        ("offset", PIXEL_T),
+        ("angle", ANGLE_T),
+        ("contrast", NUMBER),
+        ("residual", PIXEL_T),
+        ("points", NUMBER),
+        ("polarity", STRING),
+    ),
+)
+
+
+def join(a: Type, b: Type) -> Type:
+    """What is known of a value that is `a` on one path and `b` on another."""
+    if a == b:
+        return a
+    if isinstance(a, ListT) and isinstance(b, ListT):
+        if isinstance(a.item, Unknown):
+            return b
+        if isinstance(b.item, Unknown):
+            return a
+        return ListT(join(a.item, b.item))
+    if isinstance(a, QuantityT) and isinstance(b, QuantityT):
+        return QuantityT(None)
+    if isinstance(a, VectorT) and isinstance(b, VectorT):
+        return VectorT(None)
+    return UNKNOWN

@@ -1,0 +1,204 @@
+"""AST → program text that parses back to the same AST (spans aside)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from typing import Any
+
+from rotcal import ast
+
+INDENT = "    "
+
+# Binding strength of each expression form, loosest first (mirrors grammar/mprog.lark).
+_OR, _AND, _NOT, _COMPARE, _SUM, _PRODUCT, _UNARY, _POWER, _POSTFIX, _ATOM = range(1, 11)
+_BINARY_LEVELS: dict[str, tuple[int, int, int]] = {
+    # op: (level of the result, least level of the left operand, of the right operand)
+    "or": (_OR, _OR, _AND),
+    "and": (_AND, _AND, _NOT),
+    "+": (_SUM, _SUM, _PRODUCT),
+    "-": (_SUM, _SUM, _PRODUCT),
+    "*": (_PRODUCT, _PRODUCT, _UNARY),
+    "/": (_PRODUCT, _PRODUCT, _UNARY),
+    "^": (_POWER, _POSTFIX, _UNARY),
+    **{op: (_COMPARE, _SUM, _SUM) for op in ("==", "!=", "<", "<=", ">", ">=")},
+}
+
+
+def unparse(program: ast.Program) -> str:
+    return "".join(f"{line}\n" for line in _block(program.statements, 0))
+
+
+def unparse_expr(expr: ast.Expr) -> str:
+    return _expr(expr, 0)
+
+
+def _wrap(text: str, level: int, least: int) -> str:
+    return text if level >= least else f"({text})"
+
+
+def _at(expr: ast.Expr, least: int) -> str:
+    """`expr` as text, in parentheses unless it binds at least as tightly as `least`."""
+    level, text = _expr_level(expr)
+    return _wrap(text, level, least)
+
+
+def _expr(expr: ast.Expr, least: int = 0) -> str:
+    return _at(expr, least)
+
+
+def _string(value: str) -> str:
+    escaped = value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
+    return '"' + escaped.replace("\t", "\\t") + '"'
+
+
+def _number(node: ast.Number) -> str:
+    value = node.value
+    text = str(int(value)) if value.is_integer() and abs(value) < 1e15 else repr(value)
+    return text if node.unit is None else f"{text} {node.unit}"
+
+
+def _args(items: Iterable[ast.Expr]) -> str:
+    return ", ".join(_expr(i) for i in items)
+
+
+def _expr_level(expr: ast.Expr) -> tuple[int, str]:
+    handler = _EXPR_HANDLERS[type(expr)]
+    return handler(expr)
+
+
+def _binary(e: ast.Binary) -> tuple[int, str]:
+    level, left, right = _BINARY_LEVELS[e.op]
+    return level, f"{_at(e.left, left)} {e.op} {_at(e.right, right)}"
+
+
+def _unary(e: ast.Unary) -> tuple[int, str]:
+    if e.op == "not":
+        return _NOT, f"not {_at(e.operand, _NOT)}"
+    return _UNARY, f"{e.op}{_at(e.operand, _UNARY)}"
+
+
+def _polarity(p: str | None) -> str:
+    return "" if p is None else f" polarity {p}"
+
+
+def _region(r: ast.Expr | None) -> str:
+    return "" if r is None else f" in {_expr(r)}"
+
+
+def _focus(e: ast.Focus) -> tuple[int, str]:
+    if isinstance(e.within, ast.AroundHere):
+        span = f"± {_at(e.within.half_width, _SUM)}"
+    else:
+        span = f"between {_at(e.within.low, _SUM)} and {_at(e.within.high, _SUM)}"
+    return 0, f"focus along {e.axis} within {span}{_region(e.region)}"
+
+
+def _edge(e: ast.Edge) -> tuple[int, str]:
+    return 0, f"edge {e.orientation}{_polarity(e.polarity)}{_region(e.region)}"
+
+
+def _seek(e: ast.Seek) -> tuple[int, str]:
+    return 0, (f"seek {e.axis} by {_expr(e.step)} until edge {e.orientation}"
+               f"{_polarity(e.polarity)} within {_expr(e.travel)}")
+
+
+def _vector(e: ast.VectorExpr) -> tuple[int, str]:
+    return _ATOM, f"({_args(e.items)})"
+
+
+_EXPR_HANDLERS: dict[type[Any], Callable[[Any], tuple[int, str]]] = {
+    ast.Number: lambda e: (_ATOM, _number(e)),
+    ast.String: lambda e: (_ATOM, _string(e.value)),
+    ast.Bool: lambda e: (_ATOM, "true" if e.value else "false"),
+    ast.Name: lambda e: (_ATOM, e.id),
+    ast.VectorExpr: _vector,
+    ast.ListExpr: lambda e: (_ATOM, f"[{_args(e.items)}]"),
+    ast.Reading: lambda e: (_ATOM, f"reading {e.axis}"),
+    ast.Unary: _unary,
+    ast.Binary: _binary,
+    ast.Attribute: lambda e: (_POSTFIX, f"{_at(e.target, _POSTFIX)}.{e.name}"),
+    ast.Index: lambda e: (_POSTFIX, f"{_at(e.target, _POSTFIX)}[{_expr(e.index)}]"),
+    ast.Call: lambda e: (_POSTFIX, f"{e.func}({_args(e.args)})"),
+    ast.Focus: _focus,
+    ast.Edge: _edge,
+    ast.Seek: _seek,
+}
+
+
+# ---------------------------------------------------------------- statements
+
+
+def _block(statements: Iterable[ast.Stmt], depth: int) -> list[str]:
+    lines: list[str] = []
+    for statement in statements:
+        lines.extend(_STMT_HANDLERS[type(statement)](statement, depth))
+    return lines
+
+
+def _line(depth: int, text: str) -> list[str]:
+    return [INDENT * depth + text]
+
+
+def _body(head: str, body: Iterable[ast.Stmt], depth: int) -> list[str]:
+    return [*_line(depth, head), *_block(body, depth + 1), *_line(depth, "end")]
+
+
+def _value(e: ast.Expr) -> str:
+    return _expr(e)
+
+
+def _param(s: ast.Param, d: int) -> list[str]:
+    text = f"param {s.name} = {_expr(s.default)}"
+    return _line(d, text if s.description is None else f"{text} {_string(s.description)}")
+
+
+def _if(s: ast.If, d: int) -> list[str]:
+    first, *others = s.branches
+    lines = [*_line(d, f"if {_expr(first.condition)}"), *_block(first.body, d + 1)]
+    for branch in others:
+        lines += [*_line(d, f"elif {_expr(branch.condition)}"), *_block(branch.body, d + 1)]
+    if s.orelse is not None:
+        lines += [*_line(d, "else"), *_block(s.orelse, d + 1)]
+    return [*lines, *_line(d, "end")]
+
+
+def _move(s: ast.Move, d: int) -> list[str]:
+    targets = ", ".join(f"{t.axis} {t.mode} {_expr(t.value)}" for t in s.targets)
+    return _line(d, f"move {targets}")
+
+
+_STMT_HANDLERS: dict[type[Any], Callable[[Any, int], list[str]]] = {
+    ast.ProgramHeader: lambda s, d: _line(d, f"program {_string(s.name)}"),
+    ast.Param: _param,
+    ast.Include: lambda s, d: _line(d, f"include {_string(s.path)}"),
+    ast.Procedure: lambda s, d: _body(f"procedure {s.name}({', '.join(s.params)})", s.body, d),
+    ast.Return: lambda s, d: _line(d, "return" if s.value is None else
+                                   f"return {_expr(s.value)}"),
+    ast.Assign: lambda s, d: _line(d, f"{s.name} = {_value(s.value)}"),
+    ast.Append: lambda s, d: _line(d, f"append {s.name} {_value(s.value)}"),
+    ast.Move: _move,
+    ast.Rotate: lambda s, d: _line(d, f"rotate table {s.mode} {_expr(s.value)}"),
+    ast.Home: lambda s, d: _line(d, "home"),
+    ast.Lock: lambda s, d: _line(d, f"lock {', '.join(s.axes)}"),
+    ast.Unlock: lambda s, d: _line(d, f"unlock {', '.join(s.axes)}"),
+    ast.Capture: lambda s, d: _line(d, "capture"),
+    ast.ExprStmt: lambda s, d: _line(d, _value(s.value)),
+    ast.Repeat: lambda s, d: _body(
+        f"repeat {_expr(s.count)}" + ("" if s.var is None else f" as {s.var}"), s.body, d),
+    ast.For: lambda s, d: _body(f"for {s.var} in {_expr(s.iterable)}", s.body, d),
+    ast.If: _if,
+    ast.Report: lambda s, d: _line(d, f"report {', '.join(s.names)}"),
+    ast.CheckWithin: lambda s, d: _line(
+        d, f"check {s.name} within {_at(s.nominal, _SUM)} ± {_at(s.tolerance, _SUM)}"),
+    ast.CheckBetween: lambda s, d: _line(
+        d, f"check {s.name} between {_at(s.low, _SUM)} and {_at(s.high, _SUM)}"),
+    ast.Assert: lambda s, d: _line(d, f"assert {_expr(s.condition)} {_string(s.message)}"),
+    ast.SaveCalibration: lambda s, d: _line(
+        d, "save calibration " + ", ".join(f"{i.name} {_expr(i.value)}" for i in s.items)),
+}
+
+
+def statement_head(statement: ast.Stmt, width: int = 70) -> str:
+    """The first line of a statement as text, shortened to `width` (for progress lines)."""
+    first = _STMT_HANDLERS[type(statement)](statement, 0)[0]
+    return first if len(first) <= width else first[: width - 1] + "…"

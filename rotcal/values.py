@@ -1,0 +1,264 @@
+"""Run-time values of the language and the arithmetic over them, units included.
+
+Values: `Quantity` (a number with a dimension), `Vector` (components sharing one dimension),
+`tuple` (a list), `bool`, `str`, `Record` (a measurement result with named fields) and
+`Region` (a rectangle of the image, in pixels).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from rotcal.units import (
+    DIMENSIONLESS,
+    Dimension,
+    DimensionError,
+    Quantity,
+    add_dimension,
+    display_unit,
+    lookup_unit,
+    power_dimension,
+)
+
+
+class EvalError(Exception):
+    """A value could not be computed; the message is in a user's words."""
+
+
+@dataclass(frozen=True)
+class Vector:
+    values: tuple[float, ...]  # base units
+    dim: Dimension = DIMENSIONLESS
+
+    def component(self, i: int) -> Quantity:
+        return Quantity(self.values[i], self.dim)
+
+    def __str__(self) -> str:
+        factor = self.dim.display_factor()
+        unit = display_unit(self.dim)
+        inner = ", ".join(f"{v / factor:.10g}" for v in self.values)
+        return f"({inner})" + ("" if unit == "1" else f" {unit}")
+
+
+@dataclass(frozen=True)
+class Record:
+    """A result with fields, e.g. an edge measurement (`e.offset`, `e.angle`)."""
+
+    kind: str
+    fields: Mapping[str, Value] = field(default_factory=dict)
+
+    def __str__(self) -> str:
+        return f"{self.kind}(" + ", ".join(f"{k}={v}" for k, v in self.fields.items()) + ")"
+
+
+@dataclass(frozen=True)
+class Region:
+    """Image rectangle, pixels: columns u0 ≤ u < u1, rows v0 ≤ v < v1."""
+
+    u0: int
+    v0: int
+    u1: int
+    v1: int
+
+
+Value = Quantity | Vector | tuple["Value", ...] | bool | str | Record | Region
+
+AXIS_FIELDS = {"x": 0, "y": 1, "z": 2}
+
+
+def kind_of(value: Value) -> str:
+    """A user's word for what a value is, for messages."""
+    if isinstance(value, bool):
+        return "a truth value"
+    if isinstance(value, Quantity):
+        unit = display_unit(value.dim)
+        return "a number" if unit == "1" else f"a quantity in {unit}"
+    if isinstance(value, Vector):
+        return "a vector"
+    if isinstance(value, tuple):
+        return "a list"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, Record):
+        return f"an {value.kind} result" if value.kind[0] in "aeiou" else f"a {value.kind} result"
+    return "a region"
+
+
+def quantity(value: Value, what: str) -> Quantity:
+    if not isinstance(value, Quantity):
+        raise EvalError(f"{what} must be a number or quantity, not {kind_of(value)}")
+    return value
+
+
+def truth(value: Value, what: str) -> bool:
+    if not isinstance(value, bool):
+        raise EvalError(f"{what} must be true or false, not {kind_of(value)}")
+    return value
+
+
+def sequence(value: Value, what: str) -> tuple[Value, ...]:
+    if not isinstance(value, tuple):
+        raise EvalError(f"{what} must be a list, not {kind_of(value)}")
+    return value
+
+
+def whole_number(value: Value, what: str) -> int:
+    q = quantity(value, what)
+    if not q.dim.is_dimensionless or not float(q.value).is_integer():
+        raise EvalError(f"{what} must be a whole number, not {q}")
+    return int(q.value)
+
+
+def _checked(fn: Callable[[], Value]) -> Value:
+    try:
+        result = fn()
+    except DimensionError as exc:
+        raise EvalError(str(exc)) from None
+    except (OverflowError, ZeroDivisionError, ValueError) as exc:
+        raise EvalError(f"arithmetic error: {exc}") from None
+    for number in _floats(result):
+        if not math.isfinite(number):
+            raise EvalError("the result is not a finite number")
+    return result
+
+
+def _floats(value: Value) -> tuple[float, ...]:
+    if isinstance(value, Quantity):
+        return (value.value,)
+    if isinstance(value, Vector):
+        return value.values
+    return ()
+
+
+def _add(a: Value, b: Value, op: str) -> Value:
+    sign = 1.0 if op == "+" else -1.0
+    if isinstance(a, Quantity) and isinstance(b, Quantity):
+        return Quantity(a.value + sign * b.value, add_dimension(a.dim, b.dim, op))
+    if isinstance(a, Vector) and isinstance(b, Vector):
+        if len(a.values) != len(b.values):
+            raise EvalError("cannot combine vectors of different lengths")
+        dim = add_dimension(a.dim, b.dim, op)
+        return Vector(tuple(x + sign * y for x, y in zip(a.values, b.values, strict=True)), dim)
+    if op == "+" and isinstance(a, str) and isinstance(b, str):
+        return a + b
+    verb = "add" if op == "+" else "subtract"
+    raise EvalError(f"cannot {verb} {kind_of(a)} and {kind_of(b)}")
+
+
+def _mul(a: Value, b: Value) -> Value:
+    if isinstance(a, Quantity) and isinstance(b, Quantity):
+        return Quantity(a.value * b.value, a.dim * b.dim)
+    if isinstance(a, Quantity) and isinstance(b, Vector):
+        a, b = b, a
+    if isinstance(a, Vector) and isinstance(b, Quantity):
+        return Vector(tuple(x * b.value for x in a.values), a.dim * b.dim)
+    raise EvalError(f"cannot multiply {kind_of(a)} by {kind_of(b)}")
+
+
+def _div(a: Value, b: Value) -> Value:
+    if isinstance(b, Quantity) and b.value == 0.0:
+        raise EvalError("division by zero")
+    if isinstance(a, Quantity) and isinstance(b, Quantity):
+        return Quantity(a.value / b.value, a.dim / b.dim)
+    if isinstance(a, Vector) and isinstance(b, Quantity):
+        return Vector(tuple(x / b.value for x in a.values), a.dim / b.dim)
+    raise EvalError(f"cannot divide {kind_of(a)} by {kind_of(b)}")
+
+
+def _pow(a: Value, b: Value) -> Value:
+    base, exponent = quantity(a, "the base of ^"), quantity(b, "the exponent of ^")
+    if not exponent.dim.is_dimensionless:
+        raise EvalError(f"an exponent must be a plain number, not {exponent}")
+    dim = power_dimension(base.dim, exponent.value)
+    if base.value < 0 and not float(exponent.value).is_integer():
+        raise EvalError(f"cannot raise the negative {base} to a fractional power")
+    return Quantity(base.value**exponent.value, dim)
+
+
+def _compare(a: Value, b: Value, op: str) -> bool:
+    if op in ("==", "!=") and type(a) is type(b) and not isinstance(a, Quantity):
+        return (a == b) == (op == "==")
+    x, y = quantity(a, "a compared value"), quantity(b, "a compared value")
+    add_dimension(x.dim, y.dim, "compare")
+    return {
+        "==": x.value == y.value, "!=": x.value != y.value, "<": x.value < y.value,
+        "<=": x.value <= y.value, ">": x.value > y.value, ">=": x.value >= y.value,
+    }[op]
+
+
+_BINARY: dict[str, Callable[[Value, Value], Value]] = {
+    "+": lambda a, b: _add(a, b, "+"),
+    "-": lambda a, b: _add(a, b, "-"),
+    "*": _mul,
+    "/": _div,
+    "^": _pow,
+    **{op: (lambda o: lambda a, b: _compare(a, b, o))(op)
+       for op in ("==", "!=", "<", "<=", ">", ">=")},
+}
+
+
+def binary(op: str, a: Value, b: Value) -> Value:
+    """`a op b` for the arithmetic and comparison operators (not `and`/`or`)."""
+    return _checked(lambda: _BINARY[op](a, b))
+
+
+def negate(a: Value) -> Value:
+    if isinstance(a, Quantity):
+        return Quantity(-a.value, a.dim)
+    if isinstance(a, Vector):
+        return Vector(tuple(-x for x in a.values), a.dim)
+    raise EvalError(f"cannot negate {kind_of(a)}")
+
+
+def make_vector(items: tuple[Value, ...]) -> Vector:
+    parts = [quantity(v, "a vector component") for v in items]
+    dim = parts[0].dim
+    for p in parts[1:]:
+        if p.dim != dim:
+            raise EvalError(
+                f"a vector's components share one unit: {display_unit(dim)} and "
+                f"{display_unit(p.dim)} differ"
+            )
+    return Vector(tuple(p.value for p in parts), dim)
+
+
+def attribute(target: Value, name: str) -> Value:
+    if isinstance(target, Vector):
+        if name in AXIS_FIELDS and AXIS_FIELDS[name] < len(target.values):
+            return target.component(AXIS_FIELDS[name])
+        raise EvalError(f"a vector has components .x, .y and .z, not .{name}")
+    if isinstance(target, Record):
+        if name in target.fields:
+            return target.fields[name]
+        known = ", ".join(f".{k}" for k in target.fields)
+        raise EvalError(f"{kind_of(target)} has no field .{name} (it has {known})")
+    raise EvalError(f"{kind_of(target)} has no fields")
+
+
+def index(target: Value, position: Value) -> Value:
+    i = whole_number(position, "an index")
+    if isinstance(target, tuple):
+        items: tuple[Any, ...] = target
+    elif isinstance(target, Vector):
+        items = tuple(target.component(k) for k in range(len(target.values)))
+    else:
+        raise EvalError(f"cannot index {kind_of(target)}")
+    if not -len(items) <= i < len(items):
+        raise EvalError(f"index {i} is outside the list of {len(items)} item(s)")
+    value: Value = items[i]
+    return value
+
+
+def literal(number: float, unit: str | None) -> Quantity:
+    try:
+        return Quantity.of(number, unit)
+    except DimensionError as exc:
+        raise EvalError(str(exc)) from None
+
+
+def in_unit(q: Quantity, unit: str) -> float:
+    """The magnitude of `q` in `unit` (same dimension)."""
+    return q.value / lookup_unit(unit).factor

@@ -1,0 +1,47 @@
+"""Vision primitives: focus measures, focus-curve peaks, autofocus, sub-pixel edges.
+
+Pure functions over numpy images (uint8, uint16 or float; any size) plus `autofocus`,
+which drives any `FocusStage`. Conventions (pixel centres, offsets, angles, polarity,
+contrast as a fraction of full scale) are in docs/vision.md.
+"""
+
+from rotcal.vision.autofocus import FocusStage, autofocus
+from rotcal.vision.edges import measure_edge
+from rotcal.vision.focus_measures import MEASURES, laplacian_measure, tenengrad_measure
+from rotcal.vision.focus_peak import FocusPeak, fit_focus_peak, focus_peak
+from rotcal.vision.images import read_grey
+from rotcal.vision.overlay import draw_edge_overlay
+from rotcal.vision.types import (
+    EdgeMeasurement,
+    FocusError,
+    FocusResult,
+    FocusSample,
+    NoEdgeError,
+    Orientation,
+    Polarity,
+    Region,
+    VisionError,
+)
+
+__all__ = [
+    "MEASURES",
+    "EdgeMeasurement",
+    "FocusError",
+    "FocusPeak",
+    "FocusResult",
+    "FocusSample",
+    "FocusStage",
+    "NoEdgeError",
+    "Orientation",
+    "Polarity",
+    "Region",
+    "VisionError",
+    "autofocus",
+    "draw_edge_overlay",
+    "fit_focus_peak",
+    "focus_peak",
+    "laplacian_measure",
+    "measure_edge",
+    "read_grey",
+    "tenengrad_measure",
+]

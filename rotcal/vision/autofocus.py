@@ -1,0 +1,124 @@
+"""Autofocus: find best focus along one axis in few captures, over any focus stage.
+
+Strategy (docs/vision.md, "Autofocus"):
+1. Coarse: `coarse` captures at the centres of equal cells of [lower, upper], so no
+   capture sits on the ends and a peak anywhere inside shows up at one sample at least.
+2. Fine, two rounds: each places half the remaining captures evenly across the current
+   peak estimate ± FINE_SPREADS half widths (at half height), clamped into the range; after
+   each round the peak model (F1) is fitted to every sample so far.
+3. The stage is moved to the fitted best focus and left there.
+Every capture is checked for saturation; a saturated region gives FocusError.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from rotcal.vision.focus_measures import get_measure, saturated_fraction
+from rotcal.vision.focus_peak import FocusPeak, fit_focus_peak
+from rotcal.vision.types import FocusError, FocusResult, FocusSample, Region
+
+MAX_SATURATED_FRACTION = 0.01
+"""More than this fraction of the region at full scale makes a capture unusable for focus:
+clipped highlights lose their texture and the measure stops following the blur."""
+
+
+FINE_SPREADS = (2.5, 1.25, 1.0)
+"""Half-extent of each fine round's captures, in half widths at half height of the current
+fit: the first spans the whole top of the curve, the second its steep flanks, where a
+micrometre of focus moves the measure most."""
+
+
+class FocusStage(Protocol):
+    """What autofocus needs: an axis to move (mm, absolute) and a camera."""
+
+    def move_to(self, position_mm: float) -> None: ...
+
+    def capture(self) -> npt.NDArray[Any]:
+        """A greyscale frame taken at the current position."""
+        ...
+
+
+def check_not_saturated(
+    frame: npt.NDArray[Any], region: Region | None, position_mm: float
+) -> None:
+    """FocusError when more than MAX_SATURATED_FRACTION of the region is at full scale."""
+    if saturated_fraction(frame, region) > MAX_SATURATED_FRACTION:
+        raise FocusError(
+            f"the image at {position_mm:.4f} mm is saturated (over "
+            f"{MAX_SATURATED_FRACTION:.0%} of the focus region at full scale): lower the light"
+        )
+
+
+def _measure_at(
+    stage: FocusStage, position_mm: float, region: Region | None, measure_name: str
+) -> FocusSample:
+    measure = get_measure(measure_name)
+    stage.move_to(position_mm)
+    frame = stage.capture()
+    check_not_saturated(frame, region, position_mm)
+    return FocusSample(position_mm, measure(frame, region))
+
+
+def _round_sizes(remaining: int) -> list[int]:
+    """Captures per fine round: pairs for the later rounds, the rest in the first."""
+    later = min(len(FINE_SPREADS) - 1, (remaining - 2) // 2)
+    return [remaining - 2 * later] + [2] * later
+
+
+def _fit(samples: list[FocusSample]) -> FocusPeak:
+    ordered = sorted(samples, key=lambda s: s.position_mm)
+    return fit_focus_peak([s.position_mm for s in ordered], [s.measure for s in ordered])
+
+
+def autofocus(
+    stage: FocusStage,
+    lower_mm: float,
+    upper_mm: float,
+    *,
+    region: Region | None = None,
+    measure: str = "laplacian",
+    max_captures: int = 15,
+    coarse: int | None = None,
+) -> FocusResult:
+    """Move `stage` to best focus within [lower_mm, upper_mm] and say where that is.
+
+    `coarse` captures (default: max_captures − 8, at least 5) scan the range; the rest
+    refine. The stage is never sent outside the range, ends at the best-focus position, and
+    FocusError is raised when the curve has no peak inside the range, is flat, or an image
+    is saturated.
+    """
+    if not upper_mm > lower_mm:
+        raise FocusError(f"focus range {lower_mm} .. {upper_mm} mm is empty")
+    get_measure(measure)  # fail on a bad name before anything moves
+    n_coarse = coarse if coarse is not None else max(5, max_captures - 8)
+    if n_coarse < 3 or max_captures < n_coarse + 2:
+        raise FocusError(
+            f"autofocus needs at least 3 coarse captures and 2 more to refine "
+            f"(coarse {n_coarse}, max_captures {max_captures})"
+        )
+    cell = (upper_mm - lower_mm) / n_coarse
+    samples = [
+        _measure_at(stage, lower_mm + (i + 0.5) * cell, region, measure)
+        for i in range(n_coarse)
+    ]
+    peak = _fit(samples)
+    for spread, count in zip(FINE_SPREADS, _round_sizes(max_captures - n_coarse), strict=False):
+        half = min(spread * peak.half_width_mm, cell)
+        targets = np.linspace(peak.position_mm - half, peak.position_mm + half, count)
+        taken = {s.position_mm for s in samples}
+        for target in np.clip(targets, lower_mm, upper_mm):
+            if float(target) not in taken:
+                samples.append(_measure_at(stage, float(target), region, measure))
+        peak = _fit(samples)
+    best = min(max(peak.position_mm, lower_mm), upper_mm)
+    stage.move_to(best)
+    return FocusResult(
+        best_position_mm=best,
+        samples=tuple(sorted(samples, key=lambda s: s.position_mm)),
+        captures=len(samples),
+        model=peak.model,
+    )

@@ -1,0 +1,63 @@
+"""Results and errors of the vision primitives (pure data, no image code)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+Orientation = Literal["vertical", "horizontal"]
+Polarity = Literal["rising", "falling"]
+"""`rising`: dark to bright along +u (vertical edge) or +v (horizontal edge)."""
+
+
+class VisionError(Exception):
+    """A measurement could not be made; the message says why, in a user's words."""
+
+
+class NoEdgeError(VisionError):
+    """No edge of the asked orientation (and polarity) was found."""
+
+
+class FocusError(VisionError):
+    """No trustworthy best focus: flat curve, peak at the end of the range, saturation."""
+
+
+@dataclass(frozen=True)
+class Region:
+    """A rectangle of the image in pixels: columns u0 ≤ u < u1, rows v0 ≤ v < v1."""
+
+    u0: int
+    v0: int
+    u1: int
+    v1: int
+
+
+@dataclass(frozen=True)
+class EdgeMeasurement:
+    """A straight edge per the conventions: offset from the image centre and angle."""
+
+    orientation: Orientation
+    offset_px: float  # signed, along +u (vertical) or +v (horizontal), on the centre row/column
+    angle_deg: float  # positive when the line leans to +u as v grows (vertical), see docs/vision.md
+    contrast: float  # grey-level step across the edge, as a fraction of full scale
+    polarity: Polarity
+    residual_px: float  # RMS distance of the points used from the fitted line
+    points_used: int
+    points_found: int
+    points: tuple[tuple[float, float], ...] = field(default=(), repr=False)  # (u, v) used
+
+
+@dataclass(frozen=True)
+class FocusSample:
+    position_mm: float
+    measure: float
+
+
+@dataclass(frozen=True)
+class FocusResult:
+    """Where focus is best along an axis, and the samples it was judged from."""
+
+    best_position_mm: float
+    samples: tuple[FocusSample, ...]
+    captures: int
+    model: str  # name of the peak model used

@@ -1,0 +1,78 @@
+"""`rotcal focus`: a recorded stack in, best focus out; clear errors for bad stacks."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from rotcal.cli import focus as command
+from rotcal.vision.synthetic import FocusScene
+
+
+def main(argv: list[str]) -> int:
+    """`rotcal focus ...` through its own parser (independent of the other subcommands)."""
+    parser = argparse.ArgumentParser(prog="rotcal")
+    command.add_parser(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    status: int = args.func(args)
+    return status
+
+
+def _stack(tmp_path: Path, focus_mm: float, positions: np.ndarray, **scene: object) -> Path:
+    sc = FocusScene(focus_mm, shape=(96, 96), **scene)  # type: ignore[arg-type]
+    rng = np.random.default_rng(0)
+    (tmp_path / "img").mkdir()
+    lines = ["position,image"]
+    for i, x in enumerate(positions):
+        name = f"img/f{i:02d}.png"
+        assert cv2.imwrite(str(tmp_path / name), sc.image_at(float(x), rng))
+        lines.append(f"{x:.4f},{name}")
+    csv = tmp_path / "stack.csv"
+    csv.write_text("\n".join(lines) + "\n")
+    return csv
+
+
+def test_focus_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    csv = _stack(tmp_path, 20.137, np.arange(19.5, 20.81, 0.05))
+    assert main(["focus", str(csv), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["best_position_mm"] == pytest.approx(20.137, abs=0.003)
+    assert result["model"] == "lorentzian-power"
+    assert len(result["samples"]) == 27
+
+
+def test_focus_text_with_region(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    csv = _stack(tmp_path, 0.0, np.arange(-0.5, 0.51, 0.1))
+    assert main(["focus", str(csv), "--region", "10,10,80,80", "--measure", "tenengrad"]) == 0
+    assert "best focus at" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("pos,img\n0.0,a.png\n", "header"),
+        ("position,image\nabc,a.png\n", "line 2"),
+        ("position,image\n0.0,a.png,extra\n", "two fields"),
+        ("position,image\n", "no images"),
+        ("position,image\n0.0,absent.png\n", "no image file"),
+    ],
+)
+def test_bad_stacks(tmp_path: Path, capsys: pytest.CaptureFixture[str], content: str,
+                    message: str) -> None:
+    csv = tmp_path / "stack.csv"
+    csv.write_text(content)
+    assert main(["focus", str(csv)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("rotcal focus: error: ") and message in err
+
+
+def test_stack_without_a_peak(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    csv = _stack(tmp_path, 1.0, np.arange(0.0, 0.31, 0.1))
+    assert main(["focus", str(csv), "--json"]) == 1
+    err = capsys.readouterr().err
+    assert "upper end" in err or "flat" in err

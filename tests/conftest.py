@@ -1,0 +1,17 @@
+"""Hypothesis profiles: `ci` (derandomized, no deadline, bounded) and `dev` (larger).
+
+Select with HYPOTHESIS_PROFILE=ci|dev; the default is `dev` locally and `ci` when CI is set.
+"""
+
+import os
+
+from hypothesis import HealthCheck, settings
+
+settings.register_profile(
+    "ci", derandomize=True, deadline=None, max_examples=40, print_blob=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+settings.register_profile(
+    "dev", deadline=None, max_examples=200, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "dev"))

@@ -1,0 +1,182 @@
+"""Cameras: orientation into the conventions, greyscale, replay of a folder, OpenCV capture."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from rotcal.drivers.cameras import ImageOrientation, OpenCVCamera, ReplayCamera, to_grey
+from rotcal.machine import Camera, MachineError
+
+ORIENTATIONS = [
+    ImageOrientation(u, v)
+    for u in ("+Y", "-Y", "+Z", "-Z")
+    for v in ("+Y", "-Y", "+Z", "-Z")
+    if u[1] != v[1]
+]
+K_MM = 1.15e-3
+
+
+def source_pixel(orientation: ImageOrientation, y: float, z: float,
+                 centre: tuple[float, float]) -> tuple[int, int]:
+    """Where a point at (y, z) from the optical axis lies in the raw image: (row, column)."""
+    along = {"+Y": y, "-Y": -y, "+Z": z, "-Z": -z}
+    cv, cu = centre
+    return round(cv + along[orientation.v_axis]), round(cu + along[orientation.u_axis])
+
+
+@pytest.mark.parametrize("orientation", ORIENTATIONS, ids=lambda o: f"{o.u_axis}{o.v_axis}")
+def test_orientation_puts_every_point_where_the_conventions_say(
+    orientation: ImageOrientation,
+) -> None:
+    raw = np.arange(5 * 7, dtype=np.uint16).reshape(5, 7)
+    out = orientation.apply(raw)
+    assert out.shape == orientation.shape((5, 7))
+    rows, columns = out.shape
+    cv_out, cu_out = (rows - 1) / 2, (columns - 1) / 2
+    for v in range(rows):
+        for u in range(columns):
+            # conventions: y = Y - k (u - cu), z = Z - k (v - cv); here in pixels from the centre
+            y, z = -(u - cu_out), -(v - cv_out)
+            assert out[v, u] == raw[source_pixel(orientation, y, z, (2.0, 3.0))]
+
+
+def test_the_default_orientation_leaves_the_image_alone() -> None:
+    raw = np.arange(12, dtype=np.uint8).reshape(3, 4)
+    assert np.array_equal(ImageOrientation().apply(raw), raw)
+
+
+@pytest.mark.parametrize(("u", "v"), [("+Y", "-Y"), ("X", "-Z"), ("-Z", "+Z")])
+def test_bad_orientations_are_refused(u: str, v: str) -> None:
+    with pytest.raises(ValueError):
+        ImageOrientation(u, v)
+
+
+@given(st.integers(0, 255), st.integers(0, 255), st.integers(0, 255))
+def test_colour_becomes_the_standard_luma(b: int, g: int, r: int) -> None:
+    image = np.empty((2, 3, 3), np.uint8)
+    image[:] = (b, g, r)
+    grey, depth = to_grey(image, "test")
+    assert depth == 8
+    assert grey.shape == (2, 3)
+    assert abs(int(grey[0, 0]) - (0.114 * b + 0.587 * g + 0.299 * r)) <= 1
+
+
+def test_images_neither_8_nor_16_bit_are_refused() -> None:
+    with pytest.raises(MachineError, match="neither 8- nor 16-bit"):
+        to_grey(np.zeros((2, 2), np.float32), "test")
+
+
+def write_images(folder: Path, names_and_images: list[tuple[str, np.ndarray]]) -> None:
+    folder.mkdir(exist_ok=True)
+    for name, image in names_and_images:
+        assert cv2.imwrite(str(folder / name), image)
+
+
+def test_replay_serves_recorded_images_in_natural_order_then_stops(tmp_path: Path) -> None:
+    rng = np.random.default_rng(3)
+    images = [rng.integers(0, 65535, (6, 8), dtype=np.uint16) for _ in range(3)]
+    write_images(tmp_path, [("img10.tif", images[2]), ("img2.png", images[1]),
+                            ("img1.png", images[0])])
+    (tmp_path / "notes.txt").write_text("not an image")
+    camera = ReplayCamera(tmp_path, pixel_size_mm=K_MM)
+    assert isinstance(camera, Camera)
+    assert camera.shape == (6, 8)
+    assert camera.pixel_size_mm == K_MM
+    for expected in images:
+        frame = camera.capture()
+        assert frame.bit_depth == 16
+        assert np.array_equal(frame.pixels, expected)
+    with pytest.raises(MachineError, match="all 3 recorded images have been served"):
+        camera.capture()
+
+
+def test_replay_reads_8_bit_colour_as_grey_and_can_loop(tmp_path: Path) -> None:
+    colour = np.zeros((4, 5, 3), np.uint8)
+    colour[:, :, 1] = 200  # green
+    write_images(tmp_path, [("a.png", colour)])
+    camera = ReplayCamera(tmp_path, pixel_size_mm=K_MM, loop=True)
+    first, second = camera.capture(), camera.capture()
+    assert first.bit_depth == 8
+    assert first.pixels.shape == (4, 5)
+    assert int(first.pixels[0, 0]) == round(0.587 * 200)
+    assert np.array_equal(first.pixels, second.pixels)
+
+
+def test_replay_applies_the_orientation(tmp_path: Path) -> None:
+    raw = np.arange(6, dtype=np.uint8).reshape(2, 3)
+    write_images(tmp_path, [("a.png", raw)])
+    camera = ReplayCamera(tmp_path, pixel_size_mm=K_MM, orientation=ImageOrientation("-Z", "-Y"))
+    assert camera.shape == (3, 2)
+    assert np.array_equal(camera.capture().pixels, raw.T)
+
+
+def test_replay_refuses_an_image_of_another_shape(tmp_path: Path) -> None:
+    write_images(tmp_path, [("1.png", np.zeros((4, 4), np.uint8)),
+                            ("2.png", np.zeros((4, 5), np.uint8))])
+    camera = ReplayCamera(tmp_path, pixel_size_mm=K_MM)
+    camera.capture()
+    with pytest.raises(MachineError, match=r"2\.png is 5x4 px"):
+        camera.capture()
+
+
+def test_replay_of_an_empty_folder_is_an_error(tmp_path: Path) -> None:
+    with pytest.raises(MachineError, match="holds no PNG or TIFF images"):
+        ReplayCamera(tmp_path, pixel_size_mm=K_MM)
+
+
+def write_video(path: Path, levels_bgr: list[tuple[int, int, int]]) -> None:
+    # FFV1 is lossless, so the frames come back as written
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"FFV1"), 10, (16, 12), True)
+    assert writer.isOpened(), "this OpenCV build cannot write FFV1 video"
+    for level in levels_bgr:
+        frame = np.empty((12, 16, 3), np.uint8)
+        frame[:] = level
+        frame[0, 0] = (255, 255, 255)  # a marker in the top-left corner
+        writer.write(frame)
+    writer.release()
+
+
+def test_opencv_camera_reads_a_video_as_grey_frames(tmp_path: Path) -> None:
+    video = tmp_path / "run.avi"
+    levels = [(10, 20, 30), (100, 50, 0), (0, 0, 250)]
+    write_video(video, levels)
+    camera = OpenCVCamera(str(video), pixel_size_mm=K_MM)
+    assert isinstance(camera, Camera)
+    assert camera.shape == (12, 16)
+    for b, g, r in levels:
+        frame = camera.capture()
+        assert frame.bit_depth == 8
+        assert frame.pixels.shape == (12, 16)
+        assert abs(int(frame.pixels[5, 5]) - (0.114 * b + 0.587 * g + 0.299 * r)) <= 1
+        assert frame.pixels[0, 0] == 255
+    with pytest.raises(MachineError, match="delivered no frame"):
+        camera.capture()
+    camera.close()
+
+
+def test_opencv_camera_orients_its_frames(tmp_path: Path) -> None:
+    video = tmp_path / "run.avi"
+    write_video(video, [(0, 0, 0)])
+    camera = OpenCVCamera(str(video), pixel_size_mm=K_MM,
+                          orientation=ImageOrientation("+Y", "+Z"))
+    frame = camera.capture()
+    assert frame.pixels[-1, -1] == 255  # the marker, turned half a turn
+    camera.close()
+
+
+def test_an_exposure_the_backend_cannot_set_is_an_error(tmp_path: Path) -> None:
+    video = tmp_path / "run.avi"
+    write_video(video, [(0, 0, 0)])
+    with pytest.raises(MachineError, match="does not set exposure"):
+        OpenCVCamera(str(video), pixel_size_mm=K_MM, exposure=10.0)
+
+
+def test_a_camera_that_cannot_open_is_an_error(tmp_path: Path) -> None:
+    with pytest.raises(MachineError, match="cannot open"):
+        OpenCVCamera(str(tmp_path / "missing.avi"), pixel_size_mm=K_MM)

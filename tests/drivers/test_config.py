@@ -1,0 +1,198 @@
+"""Machine configurations: checking, composing, limits, and the hybrid against the all-virtual."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from rotcal.drivers.config import (
+    ComposedMachine,
+    ConfigError,
+    load_machine,
+    load_machine_config,
+    parse_machine_config,
+)
+from rotcal.drivers.sim_table import SimTableServer
+from rotcal.drivers.virtual import EXAMPLE_SCENE, VirtualMachine, parse_scene
+from rotcal.machine import AxisLimits, Frame, Machine, MachineError
+
+MACHINES = Path(__file__).resolve().parents[2] / "programs" / "machines"
+SCENE = parse_scene(EXAMPLE_SCENE, "example")
+# the camera at the block's front face, a little off its centre line, so turning shows
+VIEW_MM = {"X": 194.8, "Y": 293.47, "Z": 4.7}
+DECIMATED = "[virtual]\ndecimation = 16\n"
+
+
+def config_file(tmp_path: Path, text: str, name: str = "machine.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def hybrid_text(port: int) -> str:
+    text = (MACHINES / "hybrid_modbus.toml").read_text(encoding="utf-8")
+    text = re.sub(r"(?m)^port = \d+", f"port = {port}", text)
+    text = re.sub(r"(?m)^request_timeout_s = .*$", "request_timeout_s = 0.5", text)
+    text = re.sub(r"(?m)^retry_delay_s = .*$", "retry_delay_s = 0.05", text)
+    return re.sub(r"(?m)^decimation = \d+", "decimation = 16", text)
+
+
+@pytest.fixture
+def machine(tmp_path: Path) -> Iterator[ComposedMachine]:
+    composed = load_machine(config_file(tmp_path, DECIMATED), scene=SCENE)
+    yield composed
+    composed.close()
+
+
+@pytest.mark.parametrize("name", ["virtual.toml", "hybrid_modbus.toml"])
+def test_the_shipped_configurations_load(name: str) -> None:
+    config = load_machine_config(MACHINES / name)
+    assert config.spec.axes.driver == "virtual"
+    assert config.spec.camera.driver == "virtual"
+
+
+def test_the_hybrid_configuration_points_at_a_loopback_modbus_table() -> None:
+    table = load_machine_config(MACHINES / "hybrid_modbus.toml").spec.table
+    assert table.driver == "modbus"
+    assert table.modbus is not None
+    assert table.modbus.host == "127.0.0.1"
+
+
+@pytest.mark.parametrize(
+    ("text", "key", "message"),
+    [
+        ("colour = 1\n", "colour", "unknown key"),
+        ("[table]\ndriver = \"stepper\"\n", "table.driver", "'virtual' or 'modbus'"),
+        ("[table]\nlimits_deg = [10.0, -10.0]\n", "table", "finite and increasing"),
+        ("[table]\nhome_deg = 400.0\n", "table", "home_deg 400.0 is outside"),
+        ("[table]\ndriver = \"modbus\"\n", "table", "[table.modbus] is needed"),
+        ("[table]\ndriver = \"modbus\"\n[table.modbus]\nport = \"5020\"\n", "table.modbus.port",
+         "valid integer"),
+        ("[table]\ndriver = \"modbus\"\n[table.modbus]\nport = 70000\n", "table.modbus.port",
+         "less than or equal to 65535"),
+        ("[table]\ndriver = \"modbus\"\n[table.modbus.registers]\nstatus = 3\n",
+         "table.modbus.registers", "overlaps actual angle"),
+        ("[table]\ndriver = \"modbus\"\n[table.modbus.registers]\nword_order = \"middle\"\n",
+         "table.modbus.registers.word_order", "'big' or 'little'"),
+        ("[camera]\ndriver = \"opencv\"\n[camera.opencv]\nsource = 0\n", "camera",
+         "pixel_size_mm (nominal k) is needed"),
+        ("[camera]\npixel_size_mm = 0.001\n", "camera", "the scene's camera.pixel_size"),
+        ("[camera]\ndriver = \"replay\"\npixel_size_mm = 0.001\nu_axis = \"+X\"\n"
+         "[camera.replay]\nfolder = \"x\"\n", "camera.u_axis", "'+Y', '-Y', '+Z' or '-Z'"),
+        ("[axes]\nlimits_mm = { W = [0.0, 1.0] }\n", "axes.limits_mm.W", "'X', 'Y' or 'Z'"),
+        ("[axes]\nlimits_mm = { X = [5.0, 1.0] }\n", "axes", "limits_mm.X must be finite"),
+        ("[virtual]\ndecimation = 0\n", "virtual.decimation", "greater than or equal to 1"),
+    ],
+)
+def test_bad_configurations_name_the_file_and_the_key(
+    tmp_path: Path, text: str, key: str, message: str
+) -> None:
+    path = config_file(tmp_path, text)
+    with pytest.raises(ConfigError) as caught:
+        load_machine_config(path)
+    assert str(caught.value).startswith(f"{path}: key '{key}'")
+    assert message in str(caught.value)
+
+
+def test_invalid_toml_and_missing_files_are_config_errors(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        parse_machine_config("[table\n", tmp_path / "x.toml")
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_machine_config(tmp_path / "missing.toml")
+
+
+def test_the_virtual_configuration_composes_a_machine(machine: ComposedMachine) -> None:
+    assert isinstance(machine, Machine)
+    machine.axes.move_to(VIEW_MM)
+    machine.table.rotate_to(45.0)
+    frame = machine.camera.capture()
+    assert frame.table_deg == machine.table.read_angle()
+    assert frame.readings_mm["X"] == machine.axes.read("X")
+    assert machine.describe()["table"]["driver"] == "virtual"
+    assert machine.clock_s() > 0.0  # the virtual machine's simulated time
+
+
+@pytest.mark.parametrize("angle_deg", [-360.5, 361.0, float("nan")])
+def test_the_virtual_table_refuses_targets_outside_the_configured_limits(
+    machine: ComposedMachine, angle_deg: float
+) -> None:
+    before = machine.table.read_angle()
+    with pytest.raises(MachineError, match=r"outside the limits|not a number"):
+        machine.table.rotate_to(angle_deg)
+    assert machine.table.read_angle() == before
+
+
+def test_configured_axis_limits_are_enforced_before_moving(tmp_path: Path) -> None:
+    path = config_file(tmp_path, DECIMATED + "[axes]\nlimits_mm = { X = [100.0, 200.0] }\n")
+    composed = load_machine(path, scene=SCENE)
+    assert composed.axes.limits("X").upper_mm == 200.0
+    y_range = SCENE.spec.cmm.y_range
+    assert composed.axes.limits("Y") == AxisLimits(*y_range)
+    before = composed.axes.read("Y")
+    with pytest.raises(MachineError, match="outside the configured limits"):
+        composed.axes.move_to({"Y": 250.0, "X": 250.0})
+    assert composed.axes.read("Y") == before
+    composed.axes.move_to({"X": 150.0})
+    assert composed.axes.read("X") == pytest.approx(150.0, abs=1e-3)
+
+
+def test_a_replay_camera_is_stamped_with_the_machine_readings(tmp_path: Path) -> None:
+    folder = tmp_path / "recorded"
+    folder.mkdir()
+    image = np.arange(20 * 30, dtype=np.uint16).reshape(20, 30)
+    assert cv2.imwrite(str(folder / "0001.png"), image)
+    text = DECIMATED + (
+        "[camera]\ndriver = \"replay\"\npixel_size_mm = 0.00115\n"
+        "[camera.replay]\nfolder = \"recorded\"\n"
+    )
+    composed = load_machine(config_file(tmp_path, text), scene=SCENE)
+    composed.axes.move_to(VIEW_MM)
+    composed.table.rotate_to(10.0)
+    frame = composed.camera.capture()
+    assert np.array_equal(frame.pixels, image)
+    assert frame.table_deg == composed.table.read_angle()
+    assert frame.readings_mm == {n: composed.axes.read(n) for n in ("X", "Y", "Z")}
+    assert composed.camera.pixel_size_mm == 0.00115
+
+
+def test_an_unreachable_modbus_table_fails_cleanly_and_stop_never_raises(
+    tmp_path: Path,
+) -> None:
+    with SimTableServer(VirtualMachine(SCENE).table) as served:
+        port = served.port  # free while nothing serves it after this block
+    composed = load_machine(config_file(tmp_path, hybrid_text(port)), scene=SCENE)
+    with pytest.raises(MachineError, match=f"127.0.0.1:{port}.*cannot connect"):
+        composed.table.rotate_to(10.0)
+    composed.stop()
+    composed.close()
+
+
+def run_moves(machine: Machine) -> list[Frame]:
+    """The same moves and captures on any machine."""
+    frames = []
+    machine.axes.move_to(VIEW_MM)
+    for angle_deg in (0.0, 30.0, -30.0, 90.0):
+        machine.table.rotate_to(angle_deg)
+        frames.append(machine.camera.capture())
+    return frames
+
+
+def test_the_hybrid_machine_sees_what_the_all_virtual_machine_sees(tmp_path: Path) -> None:
+    """Real Modbus traffic to a served virtual table; same scene and seed, same frames."""
+    all_virtual = run_moves(VirtualMachine(SCENE, decimation=16))
+    served_vm = VirtualMachine(SCENE)  # the table's own process, in `rotcal sim table`
+    with SimTableServer(served_vm.table, time_scale=0.01) as served:
+        hybrid_machine = load_machine(config_file(tmp_path, hybrid_text(served.port)), scene=SCENE)
+        hybrid = run_moves(hybrid_machine)
+        hybrid_machine.close()
+    assert served_vm.table.read_angle() == hybrid[-1].table_deg
+    assert not np.array_equal(all_virtual[0].pixels, all_virtual[1].pixels)  # turning shows
+    for seen_virtual, seen_hybrid in zip(all_virtual, hybrid, strict=True):
+        assert seen_hybrid.table_deg == seen_virtual.table_deg
+        assert seen_hybrid.readings_mm == seen_virtual.readings_mm
+        assert np.array_equal(seen_hybrid.pixels, seen_virtual.pixels)
