@@ -132,7 +132,7 @@ class Definition:
 @dataclass
 class Symbol:
     type: t.Type
-    definitions: list[Definition]
+    definitions: frozenset[Definition]
     kind: str
 
 
@@ -144,31 +144,29 @@ class Env:
     symbols: dict[str, Symbol]
     locks: LockState
     procedure: ast.Procedure | None = None
+    rebound: set[str] = field(default_factory=set)  # names bound since this copy was made
 
     def copy(self) -> Env:
         return Env(dict(self.symbols), dict(self.locks), self.procedure)
 
+    def bind(self, name: str, symbol: Symbol) -> None:
+        self.symbols[name] = symbol
+        self.rebound.add(name)
 
-def _join_envs(entry: Env, paths: list[Env]) -> Env:
-    """What is known after control reaches one point from any of `paths`."""
-    out = entry.copy()
-    names = set().union(*(p.symbols for p in paths))
-    for name in names:
-        present = [p.symbols.get(name) for p in paths]
-        known = [s for s in present if s is not None]
+
+def _join_into(env: Env, paths: list[Env]) -> None:
+    """Make `env` what is known after control reaches one point from any of `paths`.
+
+    Paths start as copies of `env`, so only the names a path rebound need joining.
+    """
+    for name in set().union(*(p.rebound for p in paths)):
+        known = [s for s in (p.symbols.get(name) for p in paths) if s is not None]
         ty = known[0].type
         for s in known[1:]:
             ty = t.join(ty, s.type)
-        defs: list[Definition] = []
-        for s in known:
-            defs.extend(d for d in s.definitions if d not in defs)
-        out.symbols[name] = Symbol(ty, defs, known[0].kind)
-    for axis in AXES:
-        states = [p.locks.get(axis) for p in paths]
-        first = states[0]
-        same = all(s is not None and first is not None and s[0] == first[0] for s in states)
-        out.locks[axis] = first if same else None
-    return out
+        defs = frozenset().union(*(s.definitions for s in known))
+        env.bind(name, Symbol(ty, defs, known[0].kind))
+    env.locks = _join_locks([p.locks for p in paths])
 
 
 # ---------------------------------------------------------------- the checker
@@ -198,7 +196,7 @@ class _Checker:
         env = Env({}, {axis: (False, ast.NO_SPAN) for axis in AXES})
         for pname, value in self.params.items():
             d = Definition(pname, self.param_spans[pname], "param", used=True)
-            env.symbols[pname] = Symbol(value_type(value), [d], "param")
+            env.symbols[pname] = Symbol(value_type(value), frozenset([d]), "param")
         for procedure in self.procedures.values():
             self._procedure_body(procedure, env)
         self.block(self.unit.root.statements, env)
@@ -291,7 +289,8 @@ class _Checker:
         env = Env({n: s for n, s in outer.symbols.items() if s.kind == "param"},
                   {axis: None for axis in AXES}, procedure)
         for p in procedure.params:
-            env.symbols[p] = Symbol(t.UNKNOWN, [Definition(p, procedure.span, "loop")], "var")
+            env.symbols[p] = Symbol(t.UNKNOWN, frozenset([Definition(p, procedure.span, "loop")]),
+                                    "var")
         self.block(procedure.body, env)
 
     def block(self, statements: Iterable[ast.Stmt], env: Env) -> Env:
@@ -324,7 +323,7 @@ class _Checker:
             self.error(f"'{name}' says {shown} but its value is in {display_unit(dim)}", span)
         d = Definition(name, span, kind)
         self.definitions.append(d)
-        env.symbols[name] = Symbol(ty, [d], "var")
+        env.bind(name, Symbol(ty, frozenset([d]), "var"))
 
     def use(self, name: str, span: ast.Span, env: Env) -> t.Type:
         symbol = env.symbols.get(name)
@@ -441,8 +440,8 @@ def _check_append(c: _Checker, s: ast.Append, env: Env) -> None:
             and item.dim is not None and old.dim != item.dim):
         c.error(f"cannot append {display_unit(item.dim)} to a list of {display_unit(old.dim)}",
                 s.value.span)
-    env.symbols[s.name] = Symbol(t.join(current, t.ListT(item)),
-                                 env.symbols[s.name].definitions, "var")
+    env.bind(s.name, Symbol(t.join(current, t.ListT(item)), env.symbols[s.name].definitions,
+                            "var"))
 
 
 def _check_move(c: _Checker, s: ast.Move, env: Env) -> None:
@@ -506,8 +505,7 @@ def _loop(c: _Checker, body: tuple[ast.Stmt, ...], env: Env,
         symbol = inner.symbols.get(name)
         for d in symbol.definitions if symbol else []:
             d.used = True  # read again by the next iteration
-    joined = _join_envs(env, [env, inner])
-    env.symbols, env.locks = joined.symbols, joined.locks
+    _join_into(env, [env.copy(), inner])
 
 
 def _check_repeat(c: _Checker, s: ast.Repeat, env: Env) -> None:
@@ -533,8 +531,7 @@ def _check_if(c: _Checker, s: ast.If, env: Env) -> None:
         c.expect(branch.condition, env, t.BoolT, "a condition")
         paths.append(c.nested_block(branch.body, env.copy()))
     paths.append(c.nested_block(s.orelse or (), env.copy()))
-    joined = _join_envs(env, paths)
-    env.symbols, env.locks = joined.symbols, joined.locks
+    _join_into(env, paths)
 
 
 def _check_report(c: _Checker, s: ast.Report, env: Env) -> None:

@@ -221,11 +221,18 @@ def _split(children: list[Any]) -> tuple[ast.Span, list[Any]]:
     The parser keeps every token (so a statement's span starts at its keyword); the
     callbacks see only the meaningful ones.
     """
-    edges = [e for e in map(_edges, children) if e is not None]
-    if edges:
-        (line, column), (end_line, end_column) = edges[0][0], edges[-1][1]
-        span = ast.Span(file=_ToAst.file, line=line, column=column, end_line=end_line,
-                        end_column=end_column)
+    first = last = None
+    for child in children:
+        first = _edges(child)
+        if first is not None:
+            break
+    for child in reversed(children):
+        last = _edges(child)
+        if last is not None:
+            break
+    if first is not None and last is not None:
+        span = ast.Span(file=_ToAst.file, line=first[0][0], column=first[0][1],
+                        end_line=last[1][0], end_column=last[1][1])
     else:
         span = ast.Span(file=_ToAst.file)
     kept = [c for c in children if not isinstance(c, Token) or c.type in _KEPT_TERMINALS]

@@ -102,6 +102,11 @@ def _seek(e: ast.Seek) -> tuple[int, str]:
                f"{_polarity(e.polarity)} within {_expr(e.travel)}")
 
 
+def _target(e: ast.Expr) -> str:
+    """A postfix target; a bare number is parenthesised so `2.x` cannot read as `2.`."""
+    return f"({_expr(e)})" if isinstance(e, ast.Number) else _at(e, _POSTFIX)
+
+
 def _vector(e: ast.VectorExpr) -> tuple[int, str]:
     return _ATOM, f"({_args(e.items)})"
 
@@ -116,8 +121,8 @@ _EXPR_HANDLERS: dict[type[Any], Callable[[Any], tuple[int, str]]] = {
     ast.Reading: lambda e: (_ATOM, f"reading {e.axis}"),
     ast.Unary: _unary,
     ast.Binary: _binary,
-    ast.Attribute: lambda e: (_POSTFIX, f"{_at(e.target, _POSTFIX)}.{e.name}"),
-    ast.Index: lambda e: (_POSTFIX, f"{_at(e.target, _POSTFIX)}[{_expr(e.index)}]"),
+    ast.Attribute: lambda e: (_POSTFIX, f"{_target(e.target)}.{e.name}"),
+    ast.Index: lambda e: (_POSTFIX, f"{_target(e.target)}[{_expr(e.index)}]"),
     ast.Call: lambda e: (_POSTFIX, f"{e.func}({_args(e.args)})"),
     ast.Focus: _focus,
     ast.Edge: _edge,

@@ -25,6 +25,7 @@ from rotcal.drivers.virtual.bodies import Body, Lighting
 from rotcal.drivers.virtual.coverage import Roi, bounding_roi, coverage
 from rotcal.drivers.virtual.optics import Blur, View, gaussian_kernel
 
+_MIN_OVERLAP_PX2 = 1e-6  # overlaps smaller than this hide nothing a pixel could show
 _COARSE_SIGMA_PX = 4.0  # blurs wider than 2× this run on a coarser grid
 
 
@@ -36,7 +37,7 @@ def _occluders(bodies: list[Body], sils: list[pg.Polygon], view: View) -> list[l
             if pg.is_empty(sils[i]) or pg.is_empty(sils[j]):
                 continue
             overlap = pg.intersect(sils[i], sils[j])
-            if pg.is_empty(overlap):
+            if abs(pg.signed_area(overlap)) < _MIN_OVERLAP_PX2:
                 continue
             point = pg.centroid(overlap)
             xi, xj = bodies[i].first_hit(view, point), bodies[j].first_hit(view, point)

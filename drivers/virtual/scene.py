@@ -168,9 +168,11 @@ def _first_error(exc: ValidationError, prefix: tuple[int | str, ...]) -> tuple[s
     msg = err["msg"].removeprefix("Value error, ")
     if err["type"] == "extra_forbidden":
         msg = "unknown key"
-    elif err["type"] in ("missing", "too_long") and loc and isinstance(loc[-1], int):
-        loc, msg = loc[:-1], "has the wrong number of values"
-    elif "input" in err and err["type"] != "missing":
+    elif err["type"] == "missing" and loc and isinstance(loc[-1], int):
+        loc, msg = loc[:-1], "has the wrong number of values (too few)"
+    elif err["type"] in ("too_long", "too_short"):
+        msg = f"has the wrong number of values (got {err['input']!r})"
+    elif "input" in err and err["type"] != "missing" and "got" not in msg:
         msg += f" (got {err['input']!r})"
     return _key(loc), msg
 

@@ -74,6 +74,7 @@ class MachineChoice:
         scene = self._scene(program)
         machine = VirtualMachine(scene, decimation=self.decimation)
         provenance = {"machine": machine.describe(), "scene": scene.to_provenance(),
+                      "seed": scene.spec.seed,
                       "scene_file": str(self.scene_path(program) or "<built-in example>")}
         return machine, provenance
 

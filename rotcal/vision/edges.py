@@ -24,6 +24,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 
@@ -45,6 +46,7 @@ BAND_LINES = 16  # lines averaged per band when finding the edge
 STEP_PX = 6  # half-length of the step detector, px
 PLATEAU_PX = 6  # pixels each side of the window that give the levels L and H
 FIRST_WINDOW_PX = 10  # half-width w of the first locating pass, px
+CONSENSUS_POINTS = 24  # band positions that propose lines in the consensus
 MAX_ANGLE_DEG = 15.0  # steeper edges: measure them in the other orientation
 COMPETING_RATIO = 0.5  # a second step this strong (in most bands) is a competing edge
 EDGE_TO_TEXTURE = 4.0  # the step must be this many times the plateaus' roughness (std)
@@ -63,32 +65,42 @@ class _Line:
         return result
 
 
-def _step_response(bands: FloatArray) -> FloatArray:
+def _step_response(bands: Float32Array) -> Float32Array:
     """D[k, j] = mean(P[j .. j+s−1]) − mean(P[j−s .. j−1]) for each band profile P (step at
     the boundary between pixel j−1 and j); zero where the detector leaves the band."""
     s = STEP_PX
-    n = bands.shape[1]
-    cumulative = np.zeros((bands.shape[0], n + 1))
-    np.cumsum(bands, axis=1, out=cumulative[:, 1:])
-    response = np.zeros_like(bands)
-    j = np.arange(s, n - s + 1)
-    after = cumulative[:, j + s] - cumulative[:, j]
-    before = cumulative[:, j] - cumulative[:, j - s]
-    response[:, j] = (after - before) / s
+    kernel = np.concatenate([-np.ones(s), np.ones(s)]).astype(np.float32)[None, :] / s
+    response = np.asarray(
+        cv2.filter2D(bands, cv2.CV_32F, kernel, anchor=(s, 0), borderType=cv2.BORDER_CONSTANT),
+        dtype=np.float32,
+    )
+    response[:, :s] = 0.0
+    response[:, bands.shape[1] - s + 1 :] = 0.0
     return response
 
 
-def _strongest(response: FloatArray) -> tuple[IntArray, FloatArray]:
+def _band_means(patch: npt.NDArray[Any], n_bands: int, height: int) -> Float32Array:
+    """Means of `height` consecutive lines, `n_bands` times (float32, any input dtype). A
+    transposed (horizontal-edge) view is averaged in its own memory order, without a copy."""
+    lines = patch[: n_bands * height]
+    if lines.flags.c_contiguous:
+        means = lines.reshape(n_bands, height, -1).mean(axis=1, dtype=np.float32)
+    else:
+        means = lines.T.reshape(-1, n_bands, height).mean(axis=2, dtype=np.float32).T
+    return np.ascontiguousarray(means, dtype=np.float32)
+
+
+def _strongest(response: Float32Array) -> tuple[IntArray, Float32Array]:
     """Per band: the position of the largest response and its value."""
     where = np.argmax(response, axis=1)
     return where, response[np.arange(response.shape[0]), where]
 
 
-def _competitor(response: FloatArray, where: IntArray) -> FloatArray:
+def _competitor(response: Float32Array, where: IntArray) -> Float32Array:
     """Per band: the largest response farther than two detector lengths from `where`."""
     columns = np.arange(response.shape[1])[None, :]
-    masked = np.where(np.abs(columns - where[:, None]) > 2 * STEP_PX, response, -np.inf)
-    result: FloatArray = masked.max(axis=1)
+    near = np.abs(columns - where[:, None]) <= 2 * STEP_PX
+    result: Float32Array = np.where(near, -np.inf, response).max(axis=1)
     return result
 
 
@@ -97,7 +109,10 @@ def _consensus_line(along: FloatArray, across: FloatArray, tolerance_px: float) 
     ref = float(np.mean(along))
     if along.size == 1:
         return _Line(float(across[0]), 0.0, ref)
-    i, j = np.triu_indices(along.size, k=1)
+    # Lines through pairs of up to CONSENSUS_POINTS points spread along the edge; every
+    # point votes.
+    pick = np.unique(np.linspace(0, along.size - 1, min(along.size, CONSENSUS_POINTS)).round())
+    i, j = (pick[k].astype(np.intp) for k in np.triu_indices(pick.size, k=1))
     slopes = (across[j] - across[i]) / (along[j] - along[i])
     allowed = np.abs(slopes) <= math.tan(math.radians(MAX_ANGLE_DEG))
     if not np.any(allowed):
@@ -121,18 +136,17 @@ class _Found:
     lines_on_edge: int  # lines in the bands whose step lies on the line
 
 
-def _find(patch: Float32Array, polarity: Polarity | None, threshold: float) -> _Found:
+def _find(patch: npt.NDArray[Any], polarity: Polarity | None, threshold: float) -> _Found:
     """Step 1: the edge's rough line, its polarity; NoEdgeError / VisionError."""
     lines, width = patch.shape
     if width < 2 * (STEP_PX + PLATEAU_PX) + 2:
         raise VisionError(f"the region is {width} px across the edge; too narrow to find it")
     n_bands = max(1, lines // BAND_LINES)
     height = lines // n_bands
-    bands = patch[: n_bands * height].reshape(n_bands, height, width).mean(axis=1)
-    response = _step_response(bands.astype(np.float64))
+    response = _step_response(_band_means(patch, n_bands, height))
     centres = (np.arange(n_bands) + 0.5) * height - 0.5
     signs = [1.0, -1.0] if polarity is None else [1.0 if polarity == "rising" else -1.0]
-    candidates: list[tuple[float, float, IntArray, FloatArray, npt.NDArray[np.bool_]]] = []
+    candidates: list[tuple[float, float, IntArray, Float32Array, npt.NDArray[np.bool_]]] = []
     for sign in signs:
         where, strength = _strongest(sign * response)
         ok = strength >= threshold
@@ -165,7 +179,7 @@ class _Located:
 
 
 def _locate(
-    patch: Float32Array, line: _Line, half_window_px: int, sign: float, threshold: float
+    patch: npt.NDArray[Any], line: _Line, half_window_px: int, sign: float, threshold: float
 ) -> _Located:
     """Step 2: eq. (E1) on every line whose window fits inside the patch."""
     lines, width = patch.shape
@@ -175,7 +189,7 @@ def _locate(
     fits = (centre - w - p >= 0) & (centre + w + p < width)
     rows = np.flatnonzero(fits)
     offsets = np.arange(-w - p, w + p + 1)
-    values = patch[rows[:, None], centre[rows][:, None] + offsets[None, :]]
+    values = patch[rows[:, None], centre[rows][:, None] + offsets[None, :]].astype(np.float64)
     low = values[:, :p].mean(axis=1)
     high = values[:, -p:].mean(axis=1)
     rough = np.sqrt(
@@ -249,11 +263,11 @@ def measure_edge(
     u0, v0 = (region.u0, region.v0) if region is not None else (0, 0)
     height, width = grey.shape
     if orientation == "vertical":
-        patch = patch_raw.astype(np.float32)
+        patch = patch_raw
         across0, along0 = u0, v0
         across_c, along_c = (width - 1) / 2.0, (height - 1) / 2.0
     else:
-        patch = np.ascontiguousarray(patch_raw.T, dtype=np.float32)
+        patch = patch_raw.T  # a view: lines are the image's columns
         across0, along0 = v0, u0
         across_c, along_c = (height - 1) / 2.0, (width - 1) / 2.0
     threshold = min_contrast * scale

@@ -69,6 +69,8 @@ def as_grey_2d(image: npt.NDArray[Any], what: str) -> npt.NDArray[Any]:
         raise VisionError(f"{what}: a 2-D greyscale image expected, got shape {array.shape}")
     if not (np.issubdtype(array.dtype, np.integer) or np.issubdtype(array.dtype, np.floating)):
         raise VisionError(f"{what}: numeric pixels expected, got {array.dtype}")
+    if np.issubdtype(array.dtype, np.floating) and not np.all(np.isfinite(array)):
+        raise VisionError(f"{what}: the image holds NaN or infinite pixels")
     return array
 
 

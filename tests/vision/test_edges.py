@@ -235,6 +235,7 @@ def test_twelve_bit_full_scale_is_an_option() -> None:
         (np.zeros((50, 50), np.uint8), {"region": Region(0, 0, 60, 10)}, "region"),
         (np.zeros((50, 50), np.uint8), {"region": Region(0, 0, 10, 50)}, "narrow"),
         (np.zeros((50, 50), np.uint8), {"orientation": "diagonal"}, "orientation"),
+        (np.full((50, 50), np.nan), {}, "NaN"),
     ],
 )
 def test_bad_input_is_a_vision_error(image: np.ndarray, kwargs: dict[str, object],

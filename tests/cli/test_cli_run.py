@@ -1,0 +1,117 @@
+"""`rotcal run` and `rotcal check` end to end on the virtual machine (decimated sensor)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from rotcal.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENE = ROOT / "programs" / "scenes" / "calibrate_axis.toml"
+
+PROGRAM = """\
+program "smoke"
+param L = 20 mm "block thickness"
+rotate table to 0 deg
+move X to 190 mm, Y to 280 mm, Z to 5 mm
+capture
+x = reading X
+report x
+check x within 190 mm ± 1 um
+"""
+
+
+def _run(tmp: Path, text: str, *extra: str) -> tuple[int, Path]:
+    program = tmp / "prog.mprog"
+    program.write_text(text, encoding="utf-8")
+    out = tmp / "out"
+    code = main(["run", str(program), "--scene", str(SCENE), "--decimation", "8", "--out",
+                 str(out), "--quiet", *extra])
+    return code, out
+
+
+def _result(out: Path) -> dict[str, object]:
+    data: dict[str, object] = json.loads((out / "result.json").read_text("utf-8"))
+    return data
+
+
+def test_run_completes_with_record(tmp_path: Path) -> None:
+    code, out = _run(tmp_path, PROGRAM)
+    assert code == 0
+    result = _result(out)
+    assert result["status"] == "completed"
+    values = result["values"]
+    assert isinstance(values, dict) and values["x"]["unit"] == "mm"
+    assert values["x"]["value"] == pytest.approx(190.0, abs=0.001)
+    provenance = result["provenance"]
+    assert isinstance(provenance, dict)
+    for key in ("program_text", "program_sha256", "parameters", "machine", "scene",
+                "rotcal_version", "start_time", "end_time", "machine_time_s", "seed"):
+        assert key in provenance, key
+    assert provenance["seed"] == 7
+    assert (out / "images" / "capture_0001.png").is_file()
+    events = [json.loads(line)["event"] for line in
+              (out / "journal.jsonl").read_text("utf-8").splitlines()]
+    assert events[0] == "start" and events[-1] == "end" and "capture" in events
+
+
+def test_failed_check_exits_4(tmp_path: Path) -> None:
+    code, _ = _run(tmp_path, PROGRAM, "--set", "L=20.5mm")
+    assert code == 0
+    code, out = _run(tmp_path, PROGRAM.replace("± 1 um", "± 1 um\ncheck x within 1 mm ± 1 um"))
+    assert code == 4
+    checks = _result(out)["checks"]
+    assert isinstance(checks, list) and [c["passed"] for c in checks] == [True, False]
+
+
+def test_invalid_program_exits_1_and_nothing_moves(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    code, out = _run(tmp_path, PROGRAM + "move X to 900 mm\n")
+    assert code == 1
+    assert not out.exists()
+    assert "outside the travel of X" in capsys.readouterr().err
+
+
+def test_set_of_the_wrong_dimension_is_an_error(tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    code, _ = _run(tmp_path, PROGRAM, "--set", "L=3deg")
+    assert code == 1
+    assert "the parameter is a quantity in mm, the value is a quantity in deg" in (
+        capsys.readouterr().err)
+
+
+def test_machine_error_aborts_with_exit_3_and_partial_record(tmp_path: Path) -> None:
+    code, out = _run(tmp_path, PROGRAM + "far = reading X + 400 mm\nmove X to far\n")
+    assert code == 3
+    result = _result(out)
+    assert result["status"] == "aborted"
+    error = result["error"]
+    assert isinstance(error, dict) and error["line"] == 10
+    assert result["values"]["x"]["value"] == pytest.approx(190.0, abs=0.001)  # type: ignore[index]
+
+
+def test_check_command_and_python_m(tmp_path: Path) -> None:
+    program = tmp_path / "ok.mprog"
+    program.write_text(PROGRAM, encoding="utf-8")
+    done = subprocess.run([sys.executable, "-m", "rotcal", "check", str(program)],
+                          capture_output=True, text=True, check=False)
+    assert (done.returncode, done.stdout, done.stderr) == (0, "", "")
+    bad = tmp_path / "bad.mprog"
+    bad.write_text("move X 3 mm\n", encoding="utf-8")
+    done = subprocess.run([sys.executable, "-m", "rotcal", "check", str(bad)],
+                          capture_output=True, text=True, check=False)
+    assert done.returncode == 1
+    assert "Traceback" not in done.stderr and ":1:8: error:" in done.stderr
+
+
+def test_help_for_every_command(capsys: pytest.CaptureFixture[str]) -> None:
+    for command in (["--help"], ["check", "--help"], ["run", "--help"]):
+        with pytest.raises(SystemExit) as info:
+            main(command)
+        assert info.value.code == 0
+    assert "--set" in capsys.readouterr().out

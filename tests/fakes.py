@@ -1,0 +1,159 @@
+"""A scripted fake machine and fake vision for the language's tests.
+
+The fake records every call in order (`calls`) and enforces travel limits and locks the way
+the protocol says a machine must, so the interpreter can be tested before (and apart from)
+the virtual machine. A fault can be scripted to fire on the n-th call.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from rotcal.machine import AxisLimits, Frame, MachineError
+from rotcal.vision.types import (
+    EdgeMeasurement,
+    FocusResult,
+    FocusSample,
+    NoEdgeError,
+    Orientation,
+    Polarity,
+    Region,
+)
+
+Call = tuple[Any, ...]
+
+
+@dataclass
+class FakeMachine:
+    limits_mm: Mapping[str, AxisLimits] = field(
+        default_factory=lambda: {a: AxisLimits(0.0, 500.0) for a in "XYZ"})
+    positions: dict[str, float] = field(default_factory=lambda: {"X": 0.0, "Y": 0.0, "Z": 0.0})
+    angle_deg: float = 0.0
+    locked: set[str] = field(default_factory=set)
+    calls: list[Call] = field(default_factory=list)
+    fail_on_call: int | None = None  # raise MachineError when the n-th call (1-based) comes
+    time_s: float = 0.0
+    shape: tuple[int, int] = (48, 64)
+    pixel_size_mm: float = 1.15e-3
+
+    # --- protocol: Machine
+    @property
+    def axes(self) -> FakeMachine:
+        return self
+
+    @property
+    def table(self) -> FakeMachine:
+        return self
+
+    @property
+    def camera(self) -> FakeMachine:
+        return self
+
+    def stop(self) -> None:
+        self.calls.append(("stop",))
+
+    def clock_s(self) -> float:
+        return self.time_s
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "fake"}
+
+    def _call(self, *call: Any) -> None:
+        self.calls.append(call)
+        self.time_s += 0.5
+        if self.fail_on_call is not None and len(self.motion_calls()) == self.fail_on_call:
+            raise MachineError("fake machine", f"scripted fault on {call[0]}",
+                               hint="this is a test")
+
+    def motion_calls(self) -> list[Call]:
+        return [c for c in self.calls if c[0] not in ("read", "read_angle", "is_locked",
+                                                      "stop")]
+
+    # --- protocol: LinearAxes
+    @property
+    def names(self) -> tuple[str, ...]:
+        return ("X", "Y", "Z")
+
+    def limits(self, axis: str) -> AxisLimits:
+        return self.limits_mm[axis]
+
+    def move_to(self, targets: Mapping[str, float]) -> None:
+        for axis, target in targets.items():
+            if axis in self.locked:
+                raise MachineError(f"axis {axis}", "is locked")
+            if not self.limits_mm[axis].contains(target):
+                raise MachineError(f"axis {axis}", f"target {target} mm is outside the limits")
+        self._call("move", dict(targets))
+        self.positions.update(targets)
+
+    def read(self, axis: str) -> float:
+        self.calls.append(("read", axis))
+        return self.positions[axis]
+
+    def lock(self, axis: str) -> None:
+        self._call("lock", axis)
+        self.locked.add(axis)
+
+    def unlock(self, axis: str) -> None:
+        self._call("unlock", axis)
+        self.locked.discard(axis)
+
+    def is_locked(self, axis: str) -> bool:
+        self.calls.append(("is_locked", axis))
+        return axis in self.locked
+
+    def home(self) -> None:
+        self._call("home")
+        self.positions = {"X": 0.0, "Y": 0.0, "Z": 0.0}
+        self.angle_deg = 0.0
+
+    # --- protocol: RotaryTable
+    def rotate_to(self, angle_deg: float) -> None:
+        self._call("rotate", angle_deg)
+        self.angle_deg = angle_deg
+
+    def read_angle(self) -> float:
+        self.calls.append(("read_angle",))
+        return self.angle_deg
+
+    # --- protocol: Camera
+    def capture(self) -> Frame:
+        self._call("capture")
+        pixels = np.full(self.shape, int(self.positions["Y"] * 10) % 256, dtype=np.uint8)
+        return Frame(pixels, 8, dict(self.positions), self.angle_deg)
+
+
+@dataclass
+class FakeVision:
+    """Focus is best at `focus_at_mm`; an edge is seen when Y is within `edge_band_mm`."""
+
+    focus_at_mm: float = 100.0
+    edge_band_mm: tuple[float, float] = (-1e9, 1e9)
+    edge_offset_px: float = 3.25
+    machine: FakeMachine | None = None
+
+    def measure_edge(self, image: npt.NDArray[Any], orientation: Orientation, *,
+                     region: Region | None = None,
+                     polarity: Polarity | None = None) -> EdgeMeasurement:
+        y = self.machine.positions["Y"] if self.machine else 0.0
+        low, high = self.edge_band_mm
+        if not low <= y <= high:
+            raise NoEdgeError("no edge in view")
+        return EdgeMeasurement(orientation, self.edge_offset_px, 0.01, 0.5,
+                               polarity or "rising", 0.02, 100, 100)
+
+    def autofocus(self, stage: Any, lower_mm: float, upper_mm: float, *,
+                  region: Region | None = None) -> FocusResult:
+        best = min(max(self.focus_at_mm, lower_mm), upper_mm)
+        samples = []
+        for position in (lower_mm, best, upper_mm):
+            stage.move_to(position)
+            stage.capture()
+            samples.append(FocusSample(position, 1.0 / (1.0 + abs(position - best))))
+        stage.move_to(best)
+        return FocusResult(best, tuple(samples), 3, "fake")

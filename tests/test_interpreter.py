@@ -1,0 +1,297 @@
+"""The interpreter over the scripted fake machine: values, control, locks, abort."""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from pathlib import Path
+
+import pytest
+from hypothesis import settings
+from hypothesis import strategies as st
+from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
+
+from tests.fakes import FakeMachine, FakeVision
+from tests.helpers import journal, result_json, run_text
+
+
+def test_values_units_and_report(tmp_path: Path) -> None:
+    outcome, _ = run_text(tmp_path, """\
+program "values"
+param L = 20 mm "thickness"
+k = 1.15 um/px
+a = k * 4 px
+lengths = []
+repeat 3 as i
+    append lengths L + i * 1 um
+end
+m = mean(lengths)
+s_um = stdev(lengths)
+v = (1 mm, 2 mm, 3 mm) * 2
+n = v.z
+ok = n > 5 mm and not (n > 7 mm)
+report a, m, s_um, v, n, ok
+""")
+    assert outcome.status == "completed" and outcome.exit_code == 0
+    values = outcome.result["values"]
+    assert values["a"] == {"value": pytest.approx(0.0046), "unit": "mm"}
+    assert values["m"]["value"] == pytest.approx(20.001)
+    assert values["s_um"] == {"value": pytest.approx(1.0), "unit": "µm"}
+    assert values["v"] == {"value": [2.0, 4.0, 6.0], "unit": "mm"}
+    assert values["ok"] == {"value": True, "unit": None}
+
+
+def test_procedures_if_for(tmp_path: Path) -> None:
+    outcome, _ = run_text(tmp_path, """\
+procedure half(a, b)
+    return (a + b) / 2
+end
+procedure sign(x)
+    if x > 0 mm
+        return 1
+    elif x < 0 mm
+        return -1
+    else
+        return 0
+    end
+end
+total = 0
+for x in [3 mm, -2 mm, 0 mm]
+    total = total + sign(x)
+end
+h = half(1 mm, 2 mm)
+report total, h
+""")
+    assert outcome.result["values"]["total"]["value"] == 0
+    assert outcome.result["values"]["h"] == {"value": 1.5, "unit": "mm"}
+
+
+def test_checks_are_recorded_and_failing_gives_exit_4(tmp_path: Path) -> None:
+    outcome, _ = run_text(tmp_path, """\
+length = 80.004 mm
+check length within 80 mm ± 10 um
+check length between 79.99 mm and 80.003 mm
+""")
+    checks = outcome.result["checks"]
+    assert [c["passed"] for c in checks] == [True, False]
+    assert checks[0]["lower"] == pytest.approx(79.99) and checks[0]["unit"] == "mm"
+    assert outcome.exit_code == 4
+
+
+def test_motion_goes_through_the_machine_in_order(tmp_path: Path) -> None:
+    outcome, machine = run_text(tmp_path, """\
+rotate table to 90 deg
+move X to 10 mm, Y to 20 mm
+move Z by 5 mm
+lock X
+unlock X
+rotate table by -45 deg
+y = reading Y
+t = reading table
+report y, t
+""")
+    assert outcome.status == "completed"
+    calls = machine.motion_calls()
+    assert calls[0] == ("rotate", pytest.approx(90.0))
+    assert calls[1] == ("move", {"X": 10.0, "Y": 20.0})
+    assert calls[2] == ("move", {"Z": 5.0})
+    assert calls[3:5] == [("lock", "X"), ("unlock", "X")]
+    assert calls[5] == ("rotate", pytest.approx(45.0))
+    assert outcome.result["values"]["t"]["value"] == pytest.approx(45.0)
+
+
+def test_focus_and_seek(tmp_path: Path) -> None:
+    machine = FakeMachine()
+    vision = FakeVision(focus_at_mm=120.0, edge_band_mm=(3.0, 4.0), machine=machine)
+    outcome, _ = run_text(tmp_path, """\
+move X to 119 mm
+x1 = focus along X within ± 2 mm
+e = seek Y by 1 mm until edge vertical within 10 mm
+y1 = reading Y
+off = e.offset
+report x1, y1, off
+""", machine, vision)
+    values = outcome.result["values"]
+    assert values["x1"] == {"value": 120.0, "unit": "mm"}
+    assert values["y1"] == {"value": 3.0, "unit": "mm"}
+    assert values["off"] == {"value": 3.25, "unit": "px"}
+
+
+def test_seek_that_runs_out_aborts_naming_the_statement(tmp_path: Path) -> None:
+    machine = FakeMachine()
+    vision = FakeVision(edge_band_mm=(50.0, 60.0), machine=machine)
+    outcome, _ = run_text(tmp_path, "x = 1\nreport x\n"
+                          "e = seek Y by 1 mm until edge vertical within 5 mm\nreport e\n",
+                          machine, vision)
+    assert outcome.status == "aborted" and outcome.exit_code == 3
+    assert outcome.error is not None
+    assert outcome.error["line"] == 3 and "no vertical edge within 5 mm" in outcome.error[
+        "message"]
+    assert outcome.result["values"]["x"]["value"] == 1  # kept
+
+
+def test_fault_mid_run_keeps_journal_and_partial_record(tmp_path: Path) -> None:
+    machine = FakeMachine(fail_on_call=3)
+    outcome, _ = run_text(tmp_path, """\
+move X to 1 mm
+a = reading X
+report a
+move X to 2 mm
+move X to 3 mm
+move X to 4 mm
+""", machine)
+    assert outcome.exit_code == 3
+    result = result_json(tmp_path)
+    assert result["status"] == "aborted"
+    assert result["error"]["line"] == 5 and result["error"]["column"] == 1
+    assert "scripted fault" in result["error"]["message"]
+    assert result["values"]["a"]["value"] == 1.0
+    events = [e["event"] for e in journal(tmp_path)]
+    assert events[:4] == ["start", "move", "report", "move"]
+    assert events[-2:] == ["abort", "end"]
+    assert ("stop",) in machine.calls  # motion stopped on abort
+
+
+def test_assert_aborts_with_its_message(tmp_path: Path) -> None:
+    outcome, _ = run_text(tmp_path, 'x = 3 mm\nassert x < 1 mm "x too large"\nreport x\n')
+    assert outcome.error is not None and outcome.error["message"] == (
+        "assertion failed: x too large")
+    assert outcome.error["line"] == 2
+
+
+def test_runtime_unit_error_is_located(tmp_path: Path) -> None:
+    outcome, _ = run_text(tmp_path, """\
+procedure f(a)
+    return a + 1 mm
+end
+x = f(2 deg)
+report x
+""")
+    assert outcome.error is not None
+    assert outcome.error["line"] == 2 and outcome.error["column"] == 12
+    assert "cannot add deg and mm" in outcome.error["message"]
+
+
+def test_save_calibration(tmp_path: Path) -> None:
+    outcome, _ = run_text(tmp_path, """\
+o = (204.8 mm, 278.5 mm, -10.3 mm)
+k_mm = 1.15 um/px * 1 px
+save calibration origin o, direction (0, 0, 2), k_mm k_mm
+""")
+    calibration = outcome.result["calibration"]
+    assert calibration["origin_mm"] == pytest.approx([204.8, 278.5, -10.3])
+    assert calibration["direction"] == [0.0, 0.0, 1.0]
+    assert calibration["k_mm"]["value"] == pytest.approx(0.00115)
+
+
+def test_overrides_replace_defaults(tmp_path: Path) -> None:
+    outcome, _ = run_text(tmp_path, 'param L = 20 mm "thickness"\nx = L\nreport x\n',
+                          overrides={"L": "20.0012mm"})
+    assert outcome.result["values"]["x"]["value"] == pytest.approx(20.0012)
+
+
+# ---------------------------------------------------------------- stateful reference model
+
+AXES = ("X", "Y", "Z")
+
+
+class ProgramsAgainstAModel(RuleBasedStateMachine):
+    """Grows a program statement by statement beside a plain model of what it must do.
+
+    The model tracks positions, locks, table angle and variables in plain floats and writes
+    the machine calls it expects; `run` executes the program on a fresh fake machine and
+    compares the call trace and the reported values.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.lines: list[str] = []
+        self.expected: list[tuple[object, ...]] = []
+        self.positions = {a: 0.0 for a in AXES}
+        self.locked: set[str] = set()
+        self.variables: dict[str, float] = {}
+        self.angle = 0.0
+        self.runs = 0
+
+    @initialize()
+    def start(self) -> None:
+        self.lines.append('program "model"')
+
+    @rule(axis=st.sampled_from(AXES), position=st.integers(0, 500_000))
+    def move_to(self, axis: str, position: int) -> None:
+        if axis in self.locked:
+            return
+        value = position / 1000
+        self.lines.append(f"move {axis} to {value!r} mm")
+        self.expected.append(("move", {axis: value}))
+        self.positions[axis] = value
+
+    @rule(axis=st.sampled_from(AXES), delta=st.integers(-5_000, 5_000))
+    def move_by(self, axis: str, delta: int) -> None:
+        target = self.positions[axis] + delta / 1000
+        if axis in self.locked or not 0.0 <= target <= 500.0:
+            return
+        self.lines.append(f"move {axis} by {delta / 1000!r} mm")
+        self.expected.append(("move", {axis: target}))
+        self.positions[axis] = target
+
+    @rule(axis=st.sampled_from(AXES))
+    def lock(self, axis: str) -> None:
+        self.lines.append(f"lock {axis}")
+        self.expected.append(("lock", axis))
+        self.locked.add(axis)
+
+    @rule(axis=st.sampled_from(AXES))
+    def unlock(self, axis: str) -> None:
+        self.lines.append(f"unlock {axis}")
+        self.expected.append(("unlock", axis))
+        self.locked.discard(axis)
+
+    @rule(angle=st.integers(-360, 360))
+    def rotate(self, angle: int) -> None:
+        self.lines.append(f"rotate table to {angle} deg")
+        value = math.degrees(angle * (math.pi / 180.0))
+        self.expected.append(("rotate", value))
+        self.angle = value
+
+    @rule(name=st.sampled_from(["p", "q", "r"]), a=st.integers(-1000, 1000),
+          b=st.integers(1, 1000), op=st.sampled_from(["+", "-", "*", "/"]))
+    def assign(self, name: str, a: int, b: int, op: str) -> None:
+        self.lines.append(f"{name} = {a} um {op} {b} um" if op in "+-" else
+                          f"{name} = {a} {op} {b}")
+        x, y = (a * 1e-3, b * 1e-3) if op in "+-" else (float(a), float(b))
+        self.variables[name] = {"+": x + y, "-": x - y, "*": x * y, "/": x / y}[op]
+
+    @precondition(lambda self: self.runs < 3 and len(self.lines) > 1)
+    @rule()
+    def run(self) -> None:
+        self.runs += 1
+
+        names = sorted(self.variables)
+        report = [f"report {', '.join(names)}"] if names else []
+        text = "\n".join([*self.lines, *report]) + "\n"
+        with tempfile.TemporaryDirectory() as tmp:
+            machine = FakeMachine()
+            outcome, _ = run_text(Path(tmp), text, machine, FakeVision(machine=machine))
+        assert outcome.status == "completed", outcome.error
+        assert machine.motion_calls() == self.expected
+        for name in names:
+            assert outcome.result["values"][name]["value"] == pytest.approx(
+                self.variables[name], rel=1e-12, abs=1e-15)
+
+    @invariant()
+    def locked_axes_never_planned_to_move(self) -> None:
+        moved_while_locked = set()
+        locked: set[str] = set()
+        for call in self.expected:
+            if call[0] == "lock":
+                locked.add(str(call[1]))
+            elif call[0] == "unlock":
+                locked.discard(str(call[1]))
+            elif call[0] == "move":
+                moved_while_locked |= set(call[1]) & locked  # type: ignore[arg-type]
+        assert not moved_while_locked
+
+
+TestProgramsAgainstAModel = ProgramsAgainstAModel.TestCase
+TestProgramsAgainstAModel.settings = settings(max_examples=15, stateful_step_count=25)

@@ -1,0 +1,145 @@
+"""The parser: an AST for good text, one RotcalSyntaxError in plain words for anything else."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from rotcal import ast
+from rotcal.diagnostics import RotcalSyntaxError
+from rotcal.syntax import MAX_NESTING, parse, parse_expression
+from rotcal.unparse import unparse
+from tests.strategies import programs
+
+EXAMPLE = """\
+# the paper's step 2, more or less
+program "demo"
+param L = 20.0000 mm "block thickness along X, as measured"
+rotate table to 0 deg
+move X to 195 mm, Y by -2.5 mm
+X1 = focus along X within ± 0.5 mm
+lock X, Z
+e = seek Y by 0.5 mm until edge vertical polarity rising within 30 mm
+a = 1.15 um/px * e.offset   # eq. (1)
+report X1, a
+"""
+
+
+def test_example_parses_with_spans() -> None:
+    program = parse(EXAMPLE, "demo.mprog")
+    kinds = [type(s).__name__ for s in program.statements]
+    assert kinds == ["ProgramHeader", "Param", "Rotate", "Move", "Assign", "Lock", "Assign",
+                     "Assign", "Report"]
+    move = program.statements[3]
+    assert isinstance(move, ast.Move)
+    assert move.span == ast.Span(file="demo.mprog", line=5, column=1, end_line=5,
+                                 end_column=31)
+    assert [(t.axis, t.mode) for t in move.targets] == [("X", "to"), ("Y", "by")]
+    seek = program.statements[6]
+    assert isinstance(seek, ast.Assign) and isinstance(seek.value, ast.Seek)
+    assert seek.value.polarity == "rising"
+
+
+def test_units_bind_to_their_number() -> None:
+    e = parse_expression("2 mm / 4 px")
+    assert e == ast.Binary(op="/", left=ast.Number(value=2, unit="mm"),
+                           right=ast.Number(value=4, unit="px"))
+    assert parse_expression("1.15 um/px") == ast.Number(value=1.15, unit="um/px")
+
+
+def test_precedence() -> None:
+    assert parse_expression("-2 ^ 2") == ast.Unary(
+        op="-", operand=ast.Binary(op="^", left=ast.Number(value=2), right=ast.Number(value=2)))
+    e = parse_expression("a + b * c > d and not e")
+    assert isinstance(e, ast.Binary) and e.op == "and"
+    assert isinstance(e.left, ast.Binary) and e.left.op == ">"
+
+
+def test_bom_crlf_and_comment_at_end_of_file() -> None:
+    a = parse("\ufeffx = 1 mm\r\ny = x\r\n# last line, no newline")
+    assert a == parse("x = 1 mm\ny = x\n")
+
+
+def _error(text: str | bytes) -> str:
+    with pytest.raises(RotcalSyntaxError) as info:
+        parse(text, "t.mprog")
+    return info.value.render()
+
+
+def test_error_names_position_expected_words_and_caret() -> None:
+    message = _error("move X 10 mm\n")
+    assert message == ("t.mprog:1:8: error: unexpected number '10'; expected 'by' or 'to'\n"
+                       "    move X 10 mm\n"
+                       "           ^")
+
+
+def test_error_never_shows_terminal_names() -> None:
+    for text in ["x = (1 +\n", "repeat 3\n x = 1\n", "check a within 3 mm\n", "move\n"]:
+        message = _error(text)
+        for internal in ("_NL", "$END", "LPAR", "RPAR", "NAME", "NUMBER", "Token"):
+            assert internal not in message, message
+
+
+def test_unterminated_string() -> None:
+    assert "unterminated string" in _error('assert true "oops\n')
+
+
+def test_binary_input() -> None:
+    assert "not UTF-8" in _error(b"x = 1\n\xff\xfe\x00")
+    assert "unexpected character U+0000" in _error(b"\x00\x01\x02")
+
+
+def test_deep_nesting_is_an_error_not_a_crash() -> None:
+    assert parse("x = " + "(" * 10_000 + "1" + ")" * 10_000 + "\n")  # parentheses only group
+    for text in ["x = " + "-" * 10_000 + "1\n", "x = " + "[" * 10_000 + "]" * 10_000 + "\n",
+                 "x = " + "1 + " * 20_000 + "1\n",
+                 "repeat 1\n" * (MAX_NESTING + 1) + "end\n" * (MAX_NESTING + 1)]:
+        assert "nested too deeply" in _error(text)
+
+
+def test_long_line() -> None:
+    message = _error('x = "' + "a" * 10_000_000)
+    assert "unterminated string" in message
+    assert len(message) < 500  # the shown line is a window, not 10 MB
+
+
+def test_huge_number() -> None:
+    assert "too large" in _error("x = 1e999\n")
+
+
+_ALPHABET = st.sampled_from(list("xyzXYZ019.,()[]+-*/^=<>!#\"\\ \t\n\r±µ") +
+                            ["mm", "deg", "end", "move", "to", "by", "repeat", "if", "focus",
+                             "\x00", "\ufeff", "é"])
+
+
+@given(st.lists(_ALPHABET, max_size=60).map("".join))
+def test_fuzzed_text_raises_only_the_syntax_error(text: str) -> None:
+    try:
+        parse(text)
+    except RotcalSyntaxError as exc:
+        assert exc.render().count("\n") <= 2
+
+
+@given(st.binary(max_size=200))
+def test_fuzzed_bytes_raise_only_the_syntax_error(data: bytes) -> None:
+    try:
+        parse(data)
+    except RotcalSyntaxError:
+        pass
+
+
+@given(programs, st.data())
+def test_mutated_programs_raise_only_the_syntax_error(program: ast.Program,
+                                                      data: st.DataObject) -> None:
+    text = unparse(program)
+    if not text:
+        return
+    i = data.draw(st.integers(0, len(text) - 1))
+    j = data.draw(st.integers(i, min(len(text), i + 5)))
+    insert = data.draw(st.sampled_from(["", "(", ")", "\n", '"', "end", " mm", "±", ",", "."]))
+    mutated = text[:i] + insert + text[j:]
+    try:
+        parse(mutated)
+    except RotcalSyntaxError:
+        pass
