@@ -40,7 +40,7 @@ class Node(BaseModel):
         return tuple(getattr(self, name) for name in type(self).model_fields if name != "span")
 
     def __eq__(self, other: object) -> bool:
-        return type(self) is type(other) and self._key() == other._key()  # type: ignore[attr-defined]
+        return isinstance(other, Node) and type(self) is type(other) and self._key() == other._key()
 
     def __hash__(self) -> int:
         return hash((type(self).__name__, self._key()))

@@ -28,13 +28,14 @@ from rotcal.units import (
     LENGTH,
     Dimension,
     DimensionError,
+    Quantity,
     add_dimension,
     display_unit,
     lookup_unit,
     power_dimension,
     suffix_unit,
 )
-from rotcal.values import Quantity, Record, Region, Value, Vector
+from rotcal.values import Record, Region, Value, Vector
 from rotcal.walk import calls_in, descendants, names_read
 
 AXES = ("X", "Y", "Z")

@@ -122,7 +122,7 @@ class Interpreter:
             ast.Include: self._include, ast.Return: self._return, ast.Assign: self._assign,
             ast.Append: self._append, ast.Move: self._move, ast.Rotate: self._rotate,
             ast.Home: self._home, ast.Lock: self._lock, ast.Unlock: self._unlock,
-            ast.Capture: self._capture, ast.ExprStmt: lambda s: self.evaluate(s.value),
+            ast.Capture: self._capture, ast.ExprStmt: self._expression,
             ast.Repeat: self._repeat, ast.For: self._for, ast.If: self._if,
             ast.Report: self._report, ast.CheckWithin: self._check_within,
             ast.CheckBetween: self._check_between, ast.Assert: self._assert,
@@ -213,6 +213,9 @@ class Interpreter:
         return ()
 
     # ------------------------------------------------------------ statements
+    def _expression(self, s: ast.ExprStmt) -> None:
+        self.evaluate(s.value)
+
     def _include(self, s: ast.Include) -> None:
         included = self.program.unit.include_of(s)
         if included is not None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NoReturn
 
 from rotcal import ast
 from rotcal.diagnostics import Diagnostic, RotcalSyntaxError
@@ -54,7 +55,7 @@ def read_source(path: Path, display: str) -> str | bytes:
         _raise(display, f"cannot read the file: {exc.strerror or exc}")
 
 
-def _raise(display: str, message: str) -> None:
+def _raise(display: str, message: str) -> NoReturn:
     span = ast.Span(file=display, line=1, column=1)
     raise RotcalSyntaxError(Diagnostic("error", message, span))
 

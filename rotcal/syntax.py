@@ -98,13 +98,14 @@ def parse_expression(text: str, what: str = "<value>") -> ast.Expr:
 
 def _normalise(text: str | bytes, file: str) -> str:
     if isinstance(text, bytes):
+        data = text
         try:
-            text = text.decode("utf-8")
+            text = data.decode("utf-8")
         except UnicodeDecodeError as exc:
-            head = text[: exc.start]
+            head = data[: exc.start]
             line = head.count(b"\n") + 1
             column = exc.start - (head.rfind(b"\n") + 1) + 1
-            _fail(f"the file is not UTF-8 text (byte 0x{text[exc.start]:02x} cannot be read)",
+            _fail(f"the file is not UTF-8 text (byte 0x{data[exc.start]:02x} cannot be read)",
                   file, line, column, None)
     if text.startswith("\ufeff"):
         text = text[1:]
@@ -343,7 +344,7 @@ class _ToAst(Transformer[Token, Any]):
 
     def _move_target(self, mode: str, children: list[Any]) -> ast.MoveTarget:
         span, c = _split(children)
-        return ast.MoveTarget(axis=_text(c[0]), mode=mode, value=c[1],  # type: ignore[arg-type]
+        return ast.MoveTarget(axis=_text(c[0]), mode=mode, value=c[1],
                               span=span)
 
     def move_to(self, children: list[Any]) -> ast.MoveTarget:
@@ -381,7 +382,7 @@ class _ToAst(Transformer[Token, Any]):
 
     def focus(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
-        node = ast.Focus(axis=_text(c[0]), within=c[1], region=c[2],  # type: ignore[arg-type]
+        node = ast.Focus(axis=_text(c[0]), within=c[1], region=c[2],
                          span=span)
         within = c[1]
         parts = [within.half_width] if isinstance(within, ast.AroundHere) else [within.low,
@@ -398,13 +399,13 @@ class _ToAst(Transformer[Token, Any]):
 
     def edge(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
-        node = ast.Edge(orientation=_text(c[0]), polarity=c[1],  # type: ignore[arg-type]
+        node = ast.Edge(orientation=_text(c[0]), polarity=c[1],
                         region=c[2], span=span)
         return self._expr(node, c[2:])
 
     def seek(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
-        node = ast.Seek(axis=_text(c[0]), step=c[1], orientation=_text(c[2]),  # type: ignore[arg-type]
+        node = ast.Seek(axis=_text(c[0]), step=c[1], orientation=_text(c[2]),
                         polarity=c[3], travel=c[4], span=span)
         return self._expr(node, [c[1], c[4]])
 
@@ -477,7 +478,7 @@ class _ToAst(Transformer[Token, Any]):
     def _binary(self, op: str, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
         left, right = c[0], c[-1]
-        node = ast.Binary(op=op, left=left, right=right, span=span)  # type: ignore[arg-type]
+        node = ast.Binary(op=op, left=left, right=right, span=span)
         return self._expr(node, [left, right])
 
     def or_op(self, children: list[Any]) -> ast.Expr:
@@ -506,7 +507,7 @@ class _ToAst(Transformer[Token, Any]):
 
     def _unary(self, op: str, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
-        node = ast.Unary(op=op, operand=c[0], span=span)  # type: ignore[arg-type]
+        node = ast.Unary(op=op, operand=c[0], span=span)
         return self._expr(node, c)
 
     def not_op(self, children: list[Any]) -> ast.Expr:
@@ -560,14 +561,14 @@ class _ToAst(Transformer[Token, Any]):
         items = (c[0], *c[1])
         return self._expr(ast.VectorExpr(items=items, span=span), [items])
 
-    def list(self, children: list[Any]) -> ast.Expr:
+    def list_expr(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
         items = c[0] or ()
         return self._expr(ast.ListExpr(items=items, span=span), [items])
 
     def reading(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
-        return ast.Reading(axis=_text(c[0]), span=span)  # type: ignore[arg-type]
+        return ast.Reading(axis=_text(c[0]), span=span)
 
     def reading_table(self, children: list[Any]) -> ast.Expr:
         return ast.Reading(axis="table", span=_split(children)[0])

@@ -289,7 +289,9 @@ class ProgramsAgainstAModel(RuleBasedStateMachine):
             elif call[0] == "unlock":
                 locked.discard(str(call[1]))
             elif call[0] == "move":
-                moved_while_locked |= set(call[1]) & locked  # type: ignore[arg-type]
+                targets = call[1]
+                assert isinstance(targets, dict)
+                moved_while_locked |= set(targets) & locked
         assert not moved_while_locked
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -108,9 +110,9 @@ def test_huge_number() -> None:
     assert "too large" in _error("x = 1e999\n")
 
 
-_ALPHABET = st.sampled_from(list("xyzXYZ019.,()[]+-*/^=<>!#\"\\ \t\n\r±µ") +
-                            ["mm", "deg", "end", "move", "to", "by", "repeat", "if", "focus",
-                             "\x00", "\ufeff", "é"])
+_ALPHABET = st.sampled_from([
+    *'xyzXYZ019.,()[]+-*/^=<>!#"\\ \t\n\r±µ', "mm", "deg", "end", "move", "to", "by", "repeat",
+    "if", "focus", "\x00", "\ufeff", "é"])
 
 
 @given(st.lists(_ALPHABET, max_size=60).map("".join))
@@ -123,10 +125,8 @@ def test_fuzzed_text_raises_only_the_syntax_error(text: str) -> None:
 
 @given(st.binary(max_size=200))
 def test_fuzzed_bytes_raise_only_the_syntax_error(data: bytes) -> None:
-    try:
+    with contextlib.suppress(RotcalSyntaxError):
         parse(data)
-    except RotcalSyntaxError:
-        pass
 
 
 @given(programs, st.data())
@@ -139,7 +139,5 @@ def test_mutated_programs_raise_only_the_syntax_error(program: ast.Program,
     j = data.draw(st.integers(i, min(len(text), i + 5)))
     insert = data.draw(st.sampled_from(["", "(", ")", "\n", '"', "end", " mm", "±", ",", "."]))
     mutated = text[:i] + insert + text[j:]
-    try:
+    with contextlib.suppress(RotcalSyntaxError):
         parse(mutated)
-    except RotcalSyntaxError:
-        pass

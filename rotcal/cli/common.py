@@ -6,6 +6,7 @@ import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TextIO
 
 from rotcal.check import CheckedProgram, check
 from rotcal.diagnostics import Diagnostic, render
@@ -38,10 +39,10 @@ class Checked:
     diagnostics: list[Diagnostic]
     sources: dict[str, str]
 
-    def show(self, stream: object = None) -> None:
+    def show(self, stream: TextIO | None = None) -> None:
         out = stream if stream is not None else sys.stderr
         for d in self.diagnostics:
-            print(render(d, self.sources.get(d.span.file)), file=out)  # type: ignore[call-overload]
+            print(render(d, self.sources.get(d.span.file)), file=out)
 
 
 def load_and_check(path: Path, overrides: Mapping[str, str] | None = None,

@@ -33,6 +33,14 @@ from rotcal.vision.types import FocusError
 FloatArray = npt.NDArray[np.float64]
 
 KEEP_FRACTION = 0.05
+"""Samples above this fraction of the way from the floor to the top enter the fit."""
+MIN_EXPLAINED = 0.85
+"""A fit of (F1) must explain this share of the samples' relative scatter about a constant;
+a curve of noise alone, 15 samples, stays well under it (docs/vision.md)."""
+_FLAT = (
+    "focus curve is flat: no sample is clearly sharper than the rest (is the face in view, "
+    "textured and lit, and the range wide enough?)"
+)
 
 
 @dataclass(frozen=True)
@@ -44,6 +52,7 @@ class FocusPeak:
     half_width_mm: float
     model: str
     samples_used: int
+    explained: float = math.nan  # share of the samples' relative scatter the fit explains
 
 
 def _check_curve(x: FloatArray, m: FloatArray, min_peak_ratio: float) -> int:
@@ -59,10 +68,7 @@ def _check_curve(x: FloatArray, m: FloatArray, min_peak_ratio: float) -> int:
     top = int(np.argmax(m))
     floor = float(np.min(m))
     if m[top] <= floor * min_peak_ratio or m[top] <= 0:
-        raise FocusError(
-            "focus curve is flat: no sample is sharper than the rest (is the face in view, "
-            "textured and lit, and the range wide enough?)"
-        )
+        raise FocusError(_FLAT)
     if top in (0, x.size - 1):
         end = "lower" if top == 0 else "upper"
         raise FocusError(
@@ -103,14 +109,15 @@ def fit_focus_peak(
     positions_mm: Sequence[float],
     measures: Sequence[float],
     *,
-    min_peak_ratio: float = 1.5,
+    min_peak_ratio: float = 1.02,
 ) -> FocusPeak:
     """The best-focus position of a focus curve (samples in any order), by model (F1).
 
-    Uses the samples whose measure stands above 5 % of the way from the floor to the top
-    (at least the top and its two neighbours). With fewer than 5 such samples, or when the
-    fit fails or lands outside them, it falls back to a Gaussian through the top three
-    (`model` says which). Raises FocusError for a curve without an interior peak.
+    Uses the samples whose measure stands above KEEP_FRACTION of the way from the floor to
+    the top (at least the top and its two neighbours). With fewer than 5 such samples it
+    takes the Gaussian through the top three instead (`model` says which). Raises FocusError
+    for a curve without an interior peak: flat, peaking at an end, or one the model cannot
+    fit with its top among the samples.
     """
     x = np.asarray(positions_mm, dtype=np.float64)
     m = np.asarray(measures, dtype=np.float64)
@@ -157,11 +164,16 @@ def fit_focus_peak(
     w, p = math.exp(float(fit.x[1])), math.exp(float(fit.x[2]))
     a, _, _ = _solve_linear(_model(u, fit.x[0], w, p), ms, weights)
     # The fitted top must lie among the samples it was fitted to.
-    inside = xs[0] < x0 < xs[-1]
-    if not (fit.success and a > 0 and inside):
-        return FocusPeak(guess_x0, guess_hw, "gaussian-3", 3)
+    if not (fit.success and a > 0 and xs[0] < x0 < xs[-1]):
+        raise FocusError(_FLAT + " (the focus curve's model finds no peak among the samples)")
+    # Flat: the peak explains little more of the samples' scatter than a constant does.
+    constant = float(np.sum(weights) / np.sum(weights**2))
+    scatter = float(np.sum(((ms - constant) * weights) ** 2))
+    explained = 1.0 - 2.0 * float(fit.cost) / scatter if scatter > 0 else 0.0
+    if explained < MIN_EXPLAINED:
+        raise FocusError(_FLAT + f" (a peak explains only {explained:.0%} of the scatter)")
     half_height = w * scale * math.sqrt(2.0 ** (1.0 / p) - 1.0)
-    return FocusPeak(x0, half_height, "lorentzian-power", int(xs.size))
+    return FocusPeak(x0, half_height, "lorentzian-power", int(xs.size), explained)
 
 
 def focus_peak(positions_mm: Sequence[float], measures: Sequence[float]) -> float:

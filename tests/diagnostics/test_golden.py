@@ -13,6 +13,7 @@ prints now; read every changed file (`git diff tests/diagnostics`) before keepin
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -29,6 +30,8 @@ OK = sorted((HERE / "ok").glob("*.mprog"))
 SHIPPED = sorted((REPO / "programs").glob("**/*.mprog"))
 REGOLD = os.environ.get("ROTCAL_REGOLD") == "1"
 CASE_COMMENT = "# tests: "
+HEADER = re.compile(r"(?P<file>[^:]+):(?P<line>\d+):(?P<column>\d+): (?:error|warning): .+")
+INDENT = "    "  # before the shown source line and its caret
 MIN_ERROR_CASES = 40
 MIN_WARNING_CASES = 2
 
@@ -133,3 +136,36 @@ def test_warning_golden_file_holds_warnings_only(program: Path) -> None:
     golden = _read(_expected_path(program))
     assert ": warning: " in golden
     assert ": error: " not in golden
+
+
+def _source_lines(path: Path) -> list[str]:
+    text = path.read_bytes().decode("utf-8", errors="replace").removeprefix("\ufeff")
+    return text.replace("\r\n", "\n").split("\n")
+
+
+@pytest.mark.parametrize("program", [*ERRORS, *WARNINGS], ids=_id)
+def test_golden_file_shows_the_named_line_with_the_caret_under_the_column(
+        program: Path) -> None:
+    """Each diagnostic: its header, then line LINE of FILE, then a caret under COLUMN.
+
+    Guards the hand-written golden files (those the checker does not print yet).
+    """
+    lines = _read(_expected_path(program)).splitlines()
+    assert len(lines) % 3 == 0, "each diagnostic is a header, a source line and a caret"
+    for header, shown, caret in zip(lines[0::3], lines[1::3], lines[2::3], strict=True):
+        match = HEADER.fullmatch(header)
+        assert match, header
+        line, column = int(match["line"]), int(match["column"])
+        assert shown.startswith(INDENT) and caret.startswith(INDENT)
+        assert caret.strip() == "^"
+        source = _printable(_source_lines(program.parent / match["file"])[line - 1])
+        excerpt = shown[len(INDENT):]
+        if excerpt.endswith("…"):  # a long line, shown cut at the right
+            assert source.startswith(excerpt[:-1])
+        else:
+            assert excerpt == source
+        assert caret.index("^") - len(INDENT) == column - 1, header
+
+
+def _printable(text: str) -> str:
+    return "".join(c if c.isprintable() else " " for c in text)
