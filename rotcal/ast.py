@@ -289,6 +289,27 @@ class SaveCalibration(Stmt):
     items: tuple[SaveItem, ...]
 
 
+class BudgetComponent(Node):
+    """`name = type A single|mean VALUES` or `name = type B DISTRIBUTION HALF_WIDTH`."""
+
+    name: str
+    kind: Literal["A", "B"]
+    method: Literal["single", "mean", "uniform", "triangular", "normal"]
+    value: Expr
+    sensitivity: Expr | None = None
+
+
+class Budget(Stmt):
+    """An uncertainty budget; after it, `name` holds uc, U, k and each component's u."""
+
+    name: str
+    description: str | None = None
+    components: tuple[BudgetComponent, ...]
+    coverage: Expr | None = None
+    trials: Expr | None = None
+    seed: Expr | None = None
+
+
 class Program(Node):
     """One parsed file. `includes` are resolved by the loader, not here."""
 

@@ -132,6 +132,12 @@ def _stdev(args: Sequence[Value]) -> Value:
     return Quantity(statistics.stdev(q.value for q in qs), qs[0].dim)
 
 
+def _pstdev(args: Sequence[Value]) -> Value:
+    """Population standard deviation, dividing by n (what the paper's 6.4 µm is)."""
+    qs = _quantities(args, "pstdev", at_least=1)
+    return Quantity(statistics.pstdev(q.value for q in qs), qs[0].dim)
+
+
 def _extreme(name: str, pick: Callable[[list[float]], float]) -> Evaluate:
     def evaluate(args: Sequence[Value]) -> Value:
         qs = _quantities(args, name)
@@ -285,6 +291,8 @@ BUILTINS: dict[str, Builtin] = _register(
     Builtin("mean", 1, None, "mean(list)", _list_rule("mean"), _mean),
     Builtin("stdev", 1, None, "stdev(list), dividing by n − 1", _list_rule("stdev", False),
             _stdev),
+    Builtin("pstdev", 1, None, "pstdev(list), dividing by n", _list_rule("pstdev", False),
+            _pstdev),
     Builtin("len", 1, 1, "len(list)", _len_rule,
             lambda a: Quantity(float(len(sequence(a[0], "the argument of len()"))))),
     *(Builtin(name, 1, 1, f"{name}(angle)", rule, ev) for name, (rule, ev) in

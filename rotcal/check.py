@@ -27,6 +27,7 @@ from rotcal.units import (
     DIMENSIONLESS,
     LENGTH,
     Dimension,
+    UNIT_NAMES,
     DimensionError,
     Quantity,
     add_dimension,
@@ -182,6 +183,7 @@ class _Checker:
     param_spans: dict[str, ast.Span] = field(default_factory=dict)
     procedures: dict[str, ast.Procedure] = field(default_factory=dict)
     definitions: list[Definition] = field(default_factory=list)
+    unknown_params: dict[str, ast.Span] = field(default_factory=dict)  # defaults that failed
 
     def error(self, message: str, span: ast.Span) -> None:
         self.diagnostics.append(Diagnostic("error", message, span))
@@ -198,6 +200,9 @@ class _Checker:
         for pname, value in self.params.items():
             d = Definition(pname, self.param_spans[pname], "param", used=True)
             env.symbols[pname] = Symbol(value_type(value), frozenset([d]), "param")
+        for pname, span in self.unknown_params.items():
+            env.symbols[pname] = Symbol(t.UNKNOWN, frozenset([Definition(pname, span, "param",
+                                                                         used=True)]), "param")
         for procedure in self.procedures.values():
             self._procedure_body(procedure, env)
         self.block(self.unit.root.statements, env)
@@ -242,9 +247,11 @@ class _Checker:
         except NotConstant:
             self.error(f"the default of parameter '{s.name}' must be a constant: numbers "
                        "with units and earlier parameters", s.default.span)
+            self.unknown_params[s.name] = s.span
             return
         except LocatedError as exc:
             self.error(exc.message, exc.span)
+            self.unknown_params[s.name] = s.span
             return
         self.params[s.name] = value
         self.param_spans[s.name] = s.span
@@ -321,13 +328,22 @@ class _Checker:
         dim = ty.dim if isinstance(ty, t.QuantityT | t.VectorT) else None
         if unit is not None and dim is not None and lookup_unit(unit).dimension != dim:
             shown = "µm" if unit == "um" else unit
-            self.error(f"'{name}' says {shown} but its value is in {display_unit(dim)}", span)
+            what = "a plain number" if dim.is_dimensionless else f"in {display_unit(dim)}"
+            self.error(f"'{name}' says {shown} but its value is {what}", span)
         d = Definition(name, span, kind)
         self.definitions.append(d)
         env.bind(name, Symbol(ty, frozenset([d]), "var"))
 
     def use(self, name: str, span: ast.Span, env: Env) -> t.Type:
         symbol = env.symbols.get(name)
+        if symbol is None and name in self.procedures:
+            params = ", ".join(self.procedures[name].params)
+            self.error(f"'{name}' is a procedure, not a value; call it: {name}({params})", span)
+            return t.UNKNOWN
+        if symbol is None and name in UNIT_NAMES:
+            self.error(f"'{name}' is a unit, not a value; write a ratio unit without spaces, "
+                       "e.g. um/px", span)
+            return t.UNKNOWN
         if symbol is None:
             hint = _suggest(name, [*env.symbols, *self.params])
             where = " in this procedure" if env.procedure else ""
@@ -488,6 +504,8 @@ def _check_lock(c: _Checker, s: ast.Lock | ast.Unlock, env: Env) -> None:
 
 def _check_expr_stmt(c: _Checker, s: ast.ExprStmt, env: Env) -> None:
     c.type_of(s.value, env)
+    if isinstance(s.value, ast.Call) and s.value.func in BUILTINS:
+        c.warning(f"the value of {s.value.func}() is never used", s.span)
     for call in calls_in(s.value):
         procedure = c.procedures.get(call.func)
         if procedure is not None:
@@ -511,6 +529,10 @@ def _loop(c: _Checker, body: tuple[ast.Stmt, ...], env: Env,
 
 def _check_repeat(c: _Checker, s: ast.Repeat, env: Env) -> None:
     c.expect_dim(s.count, env, DIMENSIONLESS, "the repeat count")
+    count = _constant(c, s.count)
+    if count is not None and count.dim.is_dimensionless and (
+            not float(count.value).is_integer() or count.value < 0):
+        c.error(f"the repeat count must be a whole number, not {count}", s.count.span)
     var = s.var
 
     def bind(inner: Env) -> None:
@@ -562,12 +584,26 @@ def _check_bounds(c: _Checker, name: str, span: ast.Span, env: Env,
             c.error(f"a limit must be a quantity, not {ty.describe()}", bound.span)
 
 
+def _constant(c: _Checker, expr: ast.Expr) -> Quantity | None:
+    try:
+        value = constant_value(expr, c.params)
+    except (NotConstant, LocatedError):
+        return None
+    return value if isinstance(value, Quantity) else None
+
+
 def _check_within(c: _Checker, s: ast.CheckWithin, env: Env) -> None:
     _check_bounds(c, s.name, s.span, env, (s.nominal, s.tolerance))
+    tolerance = _constant(c, s.tolerance)
+    if tolerance is not None and tolerance.value < 0:
+        c.error(f"a tolerance must be positive, not {tolerance}", s.tolerance.span)
 
 
 def _check_between(c: _Checker, s: ast.CheckBetween, env: Env) -> None:
     _check_bounds(c, s.name, s.span, env, (s.low, s.high))
+    low, high = _constant(c, s.low), _constant(c, s.high)
+    if low is not None and high is not None and low.dim == high.dim and low.value > high.value:
+        c.error(f"the low limit {low} is above the high limit {high}", s.low.span)
 
 
 def _check_assert(c: _Checker, s: ast.Assert, env: Env) -> None:
@@ -590,6 +626,64 @@ def _check_save(c: _Checker, s: ast.SaveCalibration, env: Env) -> None:
         if not isinstance(ty, t.VectorT) or (ty.dim is not None and ty.dim != want.dim):
             c.error(f"a calibration's {item.name} is {want.describe()}, not {ty.describe()}",
                     item.value.span)
+
+
+def _component_dim(c: _Checker, comp: ast.BudgetComponent, env: Env) -> Dimension | None:
+    """The dimension of a component's input (its values or its half-width)."""
+    if comp.kind == "A":
+        ty = c.expect(comp.value, env, t.ListT, f"type A '{comp.name}'")
+        item = ty.item if isinstance(ty, t.ListT) else t.UNKNOWN
+        if isinstance(item, t.QuantityT):
+            return item.dim
+        if not isinstance(item, t.Unknown):
+            c.error(f"type A '{comp.name}' needs a list of quantities, not of "
+                    f"{item.describe()}s", comp.value.span)
+        return None
+    ty = c.type_of(comp.value, env)
+    if isinstance(ty, t.QuantityT):
+        return ty.dim
+    if not isinstance(ty, t.Unknown):
+        c.error(f"type B '{comp.name}' needs a half-width, not {ty.describe()}",
+                comp.value.span)
+    return None
+
+
+def _check_budget(c: _Checker, s: ast.Budget, env: Env) -> None:
+    if not s.components:
+        c.error(f"budget '{s.name}' has no components", s.span)
+    output: tuple[Dimension, str] | None = None
+    fields: list[tuple[str, t.Type]] = []
+    for comp in s.components:
+        if comp.name in dict(fields) or comp.name in BUDGET_FIELDS:
+            c.error(f"budget '{s.name}' already has a '{comp.name}'", comp.span)
+        dim = _component_dim(c, comp, env)
+        fields.append((comp.name, t.QuantityT(dim)))
+        sensitivity: Dimension | None = DIMENSIONLESS
+        if comp.sensitivity is not None:
+            ty = c.type_of(comp.sensitivity, env)
+            if not isinstance(ty, t.QuantityT | t.Unknown):
+                c.error(f"a sensitivity is a number or quantity, not {ty.describe()}",
+                        comp.sensitivity.span)
+            sensitivity = ty.dim if isinstance(ty, t.QuantityT) else None
+        if dim is None or sensitivity is None:
+            continue
+        contribution = dim * sensitivity
+        if output is None:
+            output = (contribution, comp.name)
+        elif output[0] != contribution:
+            c.error(f"'{comp.name}' contributes {display_unit(contribution)} but "
+                    f"'{output[1]}' contributes {display_unit(output[0])}", comp.span)
+    for what, expr in (("coverage factor", s.coverage), ("number of trials", s.trials),
+                       ("seed", s.seed)):
+        if expr is not None:
+            c.expect_dim(expr, env, DIMENSIONLESS, f"the {what}")
+    result = t.QuantityT(None if output is None else output[0])
+    names = ["uc", "U", *(["uc_mc", "low_mc", "high_mc"] if s.trials is not None else [])]
+    c.define(s.name, t.RecordT("budget", (*((n, result) for n in names), ("k", t.NUMBER),
+                                          *fields)), s.span, env)
+
+
+BUDGET_FIELDS = frozenset({"uc", "U", "k", "uc_mc", "low_mc", "high_mc"})
 
 
 def _ignore(c: _Checker, s: ast.Stmt, env: Env) -> None:
@@ -619,6 +713,7 @@ _STATEMENT_CHECKS: dict[type[Any], StatementCheck] = {
     ast.CheckBetween: _check_between,
     ast.Assert: _check_assert,
     ast.SaveCalibration: _check_save,
+    ast.Budget: _check_budget,
 }
 
 
@@ -744,9 +839,15 @@ def _vector_type(c: _Checker, e: ast.VectorExpr, env: Env) -> t.Type:
 
 def _list_type(c: _Checker, e: ast.ListExpr, env: Env) -> t.Type:
     item: t.Type = t.UNKNOWN
+    dims: set[Dimension] = set()
     for i, x in enumerate(e.items):
         ty = c.type_of(x, env)
+        if isinstance(ty, t.QuantityT | t.VectorT) and ty.dim is not None:
+            dims.add(ty.dim)
         item = ty if i == 0 else t.join(item, ty)
+    if len(dims) > 1:
+        units = " and ".join(sorted(display_unit(d) for d in dims))
+        c.error(f"a list's items share one unit, not {units}", e.span)
     return t.ListT(item)
 
 
@@ -819,8 +920,11 @@ def _reading_type(c: _Checker, e: ast.Reading, env: Env) -> t.Type:
 
 
 def _region_arg(c: _Checker, region: ast.Expr | None, env: Env) -> None:
-    if region is not None:
-        c.expect(region, env, t.RegionT, "a region")
+    if region is None:
+        return
+    ty = c.type_of(region, env)
+    if not isinstance(ty, t.RegionT | t.Unknown):
+        c.error(f"'in' takes a region(u0, v0, u1, v1), not {ty.describe()}", region.span)
 
 
 def _focus_type(c: _Checker, e: ast.Focus, env: Env) -> t.Type:
@@ -878,12 +982,32 @@ _EXPRESSION_TYPES: dict[type[Any], ExpressionType] = {
 # ---------------------------------------------------------------- entry point
 
 
+def _include_anchors(unit: ProgramUnit) -> dict[str, tuple[tuple[int, int], ...]]:
+    """Where each file's text stands in the program: the chain of include positions."""
+    anchors: dict[str, tuple[tuple[int, int], ...]] = {unit.root.span.file: ()}
+    pending = [unit.root]
+    while pending:
+        program = pending.pop()
+        for s in program.statements:
+            included = unit.include_of(s) if isinstance(s, ast.Include) else None
+            if included is not None and included.span.file not in anchors:
+                anchors[included.span.file] = (*anchors[program.span.file],
+                                               (s.span.line, s.span.column))
+                pending.append(included)
+    return anchors
+
+
 def check(unit: ProgramUnit, overrides: Mapping[str, str] | None = None,
           limits: Mapping[str, AxisLimits] | None = None) -> CheckResult:
     """Check a loaded program; `overrides` are `--set` texts, `limits` the machine's travel."""
     checker = _Checker(unit, limits)
     name = checker.run(overrides or {})
-    diagnostics = sorted(checker.diagnostics, key=Diagnostic.sort_key)
+    anchors = _include_anchors(unit)
+
+    def program_order(d: Diagnostic) -> tuple[tuple[int, int], ...]:
+        return (*anchors.get(d.span.file, ()), (d.span.line, d.span.column))
+
+    diagnostics = sorted(checker.diagnostics, key=program_order)
     if any(d.is_error for d in diagnostics):
         return CheckResult(None, diagnostics)
     program = CheckedProgram(unit, name, dict(checker.params), dict(checker.procedures))

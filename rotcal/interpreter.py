@@ -17,12 +17,20 @@ from typing import Any, Protocol
 
 import numpy.typing as npt
 
-from rotcal import ast
+from rotcal import ast, uncertainty
 from rotcal.check import CheckedProgram
 from rotcal.evaluate import Evaluator, LocatedError
 from rotcal.machine import Frame, Machine, MachineError
-from rotcal.record import CheckEntry, RunRecord, shown_unit, value_json
-from rotcal.units import ANGLE, DIMENSIONLESS, LENGTH, PIXEL, Dimension, Quantity
+from rotcal.record import CheckEntry, RunRecord, budget_table, shown_unit, value_json
+from rotcal.units import (
+    ANGLE,
+    DIMENSIONLESS,
+    LENGTH,
+    PIXEL,
+    Dimension,
+    Quantity,
+    display_unit,
+)
 from rotcal.values import (
     EvalError,
     Record,
@@ -126,7 +134,7 @@ class Interpreter:
             ast.Repeat: self._repeat, ast.For: self._for, ast.If: self._if,
             ast.Report: self._report, ast.CheckWithin: self._check_within,
             ast.CheckBetween: self._check_between, ast.Assert: self._assert,
-            ast.SaveCalibration: self._save,
+            ast.SaveCalibration: self._save, ast.Budget: self._budget,
         }
 
     # ------------------------------------------------------------ running
@@ -375,6 +383,53 @@ class Interpreter:
                 calibration[item.name] = value_json(value, item.name)
         self.record.calibration = calibration
         self.record.journal("save_calibration", line=s.span.line, calibration=calibration)
+
+    def _budget(self, s: ast.Budget) -> None:
+        components: list[uncertainty.Component] = []
+        inputs: dict[str, Dimension] = {}
+        output: Dimension | None = None
+        for comp in s.components:
+            sensitivity = (Quantity(1.0) if comp.sensitivity is None else
+                           self.evaluate.quantity(comp.sensitivity, "a sensitivity"))
+            if comp.kind == "A":
+                values = [quantity(v, f"each value of '{comp.name}'") for v in
+                          sequence(self.evaluate(comp.value), f"type A '{comp.name}'")]
+                dims = {v.dim for v in values}
+                if len(dims) > 1:
+                    raise RunError(f"the values of '{comp.name}' mix units", comp.value.span)
+                dim = values[0].dim if values else DIMENSIONLESS
+                made = uncertainty.type_a([v.value for v in values], comp.method,  # type: ignore[arg-type]
+                                          comp.name, sensitivity.value)
+            else:
+                half = self.evaluate.quantity(comp.value, f"type B '{comp.name}'")
+                dim = half.dim
+                made = uncertainty.type_b(half.value, comp.method, comp.name,  # type: ignore[arg-type]
+                                          sensitivity.value)
+            contribution = dim * sensitivity.dim
+            if output is not None and contribution != output:
+                raise RunError(f"'{comp.name}' contributes {display_unit(contribution)}, the "
+                               f"others {display_unit(output)}", comp.span)
+            output = contribution
+            inputs[comp.name] = dim
+            components.append(made)
+        assert output is not None  # the checker refuses an empty budget
+        k = 2.0 if s.coverage is None else self.evaluate.quantity(s.coverage, "k").value
+        combined = uncertainty.combine(components, k)
+        mc = None
+        if s.trials is not None:
+            trials = whole_number(self.evaluate(s.trials), "the number of trials")
+            seed = 1 if s.seed is None else whole_number(self.evaluate(s.seed), "the seed")
+            mc = uncertainty.monte_carlo(components, trials, seed)
+        fields: dict[str, Value] = {"uc": Quantity(combined.uc, output),
+                                    "U": Quantity(combined.U, output), "k": Quantity(k)}
+        if mc is not None:
+            fields |= {"uc_mc": Quantity(mc.u, output), "low_mc": Quantity(mc.low, output),
+                       "high_mc": Quantity(mc.high, output)}
+        fields |= {c.name: Quantity(c.u, inputs[c.name]) for c in components}
+        self._set(s.name, Record("budget", fields))
+        table = budget_table(s.name, s.description, components, inputs, output, combined, mc)
+        self.record.budgets.append(table)
+        self.record.journal("budget", line=s.span.line, **table)
 
     # ------------------------------------------------------------ machine expressions
     def reading(self, node: ast.Reading) -> Value:

@@ -107,8 +107,7 @@ def _resolve(unit: ProgramUnit, program: ast.Program, path: Path, display: str,
 def _include_problem(statement: ast.Include, target: Path, root_dir: Path,
                      chain: list[Path]) -> str | None:
     if not target.is_relative_to(root_dir):
-        return (f"'{statement.path}' is outside the program's folder ({root_dir}); "
-                "an include must stay inside it")
+        return f"'{statement.path}' is outside the program's folder; an include must stay inside it"
     if target in chain:
         cycle = " → ".join(p.name for p in [*chain[chain.index(target):], target])
         return f"'{statement.path}' is included in a cycle: {cycle}"

@@ -11,7 +11,7 @@ import json
 import os
 import tempfile
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from rotcal.uncertainty import Combined, Component, MonteCarlo
 from rotcal.units import Dimension, Quantity, display_unit, lookup_unit, suffix_unit
 from rotcal.values import Record, Region, Value, Vector
 
@@ -69,6 +70,32 @@ def write_json_atomic(path: Path, data: Any) -> None:
         raise
 
 
+def budget_table(name: str, description: str | None, components: Sequence[Component],
+                 inputs: Mapping[str, Dimension], output: Dimension, combined: Combined,
+                 mc: MonteCarlo | None) -> dict[str, Any]:
+    """A budget as the run record (and the report) shows it: one row a component."""
+    unit, factor = shown_unit(name, output)
+    rows = []
+    for c in components:
+        in_unit, in_factor = shown_unit(name, inputs[c.name])
+        sens_dim = output / inputs[c.name]
+        sens_unit, sens_factor = shown_unit(None, sens_dim)
+        rows.append({
+            "component": c.name, "type": c.kind, "distribution": c.distribution,
+            "value": c.value / in_factor, "n": c.n, "u": c.u / in_factor, "input_unit": in_unit,
+            "sensitivity": c.sensitivity / sens_factor, "sensitivity_unit": sens_unit,
+            "contribution": c.contribution / factor,
+        })
+    table: dict[str, Any] = {"name": name, "description": description, "unit": unit,
+                             "components": rows, "uc": combined.uc / factor, "k": combined.k,
+                             "U": combined.U / factor}
+    if mc is not None:
+        table["monte_carlo"] = {"trials": mc.trials, "seed": mc.seed, "u": mc.u / factor,
+                                "low": mc.low / factor, "high": mc.high / factor,
+                                "coverage": 0.95}
+    return table
+
+
 @dataclass
 class CheckEntry:
     name: str
@@ -97,6 +124,7 @@ class RunRecord:
         self.values: dict[str, dict[str, Any]] = {}
         self.checks: list[CheckEntry] = []
         self.calibration: dict[str, Any] | None = None
+        self.budgets: list[dict[str, Any]] = []
         self.images = 0
         self.started = time.time()
         self._journal = open(self.out_dir / "journal.jsonl", "w", encoding="utf-8")  # noqa: SIM115
@@ -131,6 +159,8 @@ class RunRecord:
         result["checks"] = [c.to_json() for c in self.checks]
         if self.calibration is not None:
             result["calibration"] = self.calibration
+        if self.budgets:
+            result["budgets"] = self.budgets
         result.update(extra or {})
         result["provenance"] = self.provenance
         write_json_atomic(self.out_dir / "result.json", result)

@@ -24,6 +24,7 @@ from lark.exceptions import (
 
 from rotcal import ast
 from rotcal.diagnostics import Diagnostic, RotcalSyntaxError
+from rotcal.units import DimensionError, lookup_unit
 
 MAX_NESTING = 100
 """Deepest nesting of expressions, or of blocks, that a program may use."""
@@ -38,6 +39,8 @@ _TERMINAL_WORDS = {
     "POLARITY": "'rising' or 'falling'",
     "COMPARE": "a comparison",
     "PLUSMINUS": "'±'",
+    "SAMPLE_USE": "'single' or 'mean'",
+    "DISTRIBUTION": "'uniform', 'triangular' or 'normal'",
     "_NL": "the end of the line",
     "$END": "the end of the file",
 }
@@ -127,19 +130,44 @@ def _position(exc: UnexpectedInput, source: str) -> tuple[int, int]:
 
 
 def _describe(exc: UnexpectedInput, builder: lark.Lark) -> str:
+    accepts = _accepts(exc)
     if isinstance(exc, UnexpectedCharacters):
         char = exc.char
         if char == '"':
             return "unterminated string: a string closes with \" on the same line"
         shown = repr(char) if char.isprintable() else f"U+{ord(char):04X}"
-        return f"unexpected character {shown}" + _expected(exc.allowed, builder)
+        return f"unexpected character {shown}" + _expected(accepts or exc.allowed, builder)
     if isinstance(exc, UnexpectedToken):
         token = exc.token
-        return f"unexpected {_token_words(token)}" + _expected(exc.accepts or exc.expected,
+        if token.type == "NAME" and "UNIT" in accepts:
+            return _unknown_unit(str(token))
+        if token.type == "END" and "END" not in accepts:
+            return "unexpected 'end': there is no block to close here"
+        return f"unexpected {_token_words(token)}" + _expected(accepts or exc.expected,
                                                                builder)
     if isinstance(exc, UnexpectedEOF):
         return "unexpected end of the file" + _expected(exc.expected, builder)
     return "the text cannot be read as a program"
+
+
+def _accepts(exc: UnexpectedInput) -> set[str]:
+    """The terminals the parser really accepts at the error (LALR's lookahead sets are
+    wider, so the interactive parser is asked)."""
+    interactive = getattr(exc, "interactive_parser", None)
+    if interactive is None:
+        return set(getattr(exc, "accepts", None) or getattr(exc, "expected", None) or ())
+    try:
+        return set(interactive.accepts())
+    except UnexpectedInput:
+        return set(getattr(exc, "expected", None) or ())
+
+
+def _unknown_unit(text: str) -> str:
+    try:
+        lookup_unit(text)
+    except DimensionError as exc:
+        return str(exc)
+    return f"'{text}' cannot follow a number here"
 
 
 def _token_words(token: Token) -> str:
@@ -154,13 +182,20 @@ def _token_words(token: Token) -> str:
     return f"{kind.get(token.type, '')}'{value}'"
 
 
+_VALUE_STARTS = {"NUMBER", "NAME", "STRING", "(", "[", "-", "+", "not", "true", "false",
+                 "reading"}
+
+
 def _expected(terminals: Any, builder: lark.Lark) -> str:
     if not terminals:
         return ""
     words: set[str] = set()
     operators = False
+    value = "NUMBER" in terminals
     for name in terminals:
         literal = _literal(name, builder)
+        if value and (literal or name) in _VALUE_STARTS:
+            continue
         if (literal or name) in _OPERATORS:
             operators = True
             continue
@@ -171,8 +206,11 @@ def _expected(terminals: Any, builder: lark.Lark) -> str:
         else:
             words.add(name.lower())
     ordered = sorted(words, key=lambda w: (w.startswith("the end"), w))
-    if operators:
-        ordered.insert(len([w for w in ordered if not w.startswith("the end")]), "an operator")
+    tail = [w for w in ordered if w.startswith("the end")]
+    ordered = [w for w in ordered if not w.startswith("the end")]
+    ordered += ["a value"] if value else []
+    ordered += ["an operator"] if operators else []
+    ordered += tail
     if len(ordered) > 8:
         ordered = [*ordered[:7], "..."]
     if len(ordered) == 1:
@@ -196,7 +234,7 @@ class _LiteralError(Exception):
 
 _KEPT_TERMINALS = frozenset(
     {"NAME", "NUMBER", "STRING", "UNIT", "AXIS", "ORIENTATION", "POLARITY", "COMPARE",
-     "PLUSMINUS"}
+     "PLUSMINUS", "SAMPLE_USE", "DISTRIBUTION"}
 )
 
 
@@ -473,6 +511,46 @@ class _ToAst(Transformer[Token, Any]):
     def save_item(self, children: list[Any]) -> ast.SaveItem:
         span, c = _split(children)
         return ast.SaveItem(name=_text(c[0]), value=c[1], span=span)
+
+    # --- uncertainty budgets
+    def budget(self, children: list[Any]) -> ast.Stmt:
+        span, c = _split(children)
+        settings: dict[str, Any] = {}
+        components = []
+        for line in c[2:]:
+            if isinstance(line, ast.BudgetComponent):
+                components.append(line)
+                continue
+            key, values, token = line
+            if key in settings:
+                raise _LiteralError(token, f"a budget has one '{key}' line")
+            settings[key] = values
+        trials, seed = settings.get("monte carlo", (None, None))
+        description = None if c[1] is None else _unquote(c[1])
+        return ast.Budget(name=_text(c[0]), description=description,
+                          components=tuple(components), coverage=settings.get("coverage"),
+                          trials=trials, seed=seed, span=span)
+
+    def _component(self, kind: str, children: list[Any]) -> ast.BudgetComponent:
+        span, c = _split(children)
+        return ast.BudgetComponent(name=_text(c[0]), kind=kind, method=_text(c[1]),
+                                   value=c[2], sensitivity=c[3], span=span)
+
+    def type_a(self, children: list[Any]) -> ast.BudgetComponent:
+        return self._component("A", children)
+
+    def type_b(self, children: list[Any]) -> ast.BudgetComponent:
+        return self._component("B", children)
+
+    def sensitivity(self, children: list[Any]) -> ast.Expr:
+        return _split(children)[1][0]  # type: ignore[no-any-return]
+
+    def coverage(self, children: list[Any]) -> tuple[str, Any, Token]:
+        return "coverage", _split(children)[1][0], children[0]
+
+    def monte_carlo(self, children: list[Any]) -> tuple[str, Any, Token]:
+        c = _split(children)[1]
+        return "monte carlo", (c[0], c[1]), children[0]
 
     # --- expressions
     def _binary(self, op: str, children: list[Any]) -> ast.Expr:

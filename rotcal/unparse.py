@@ -167,6 +167,22 @@ def _if(s: ast.If, d: int) -> list[str]:
     return [*lines, *_line(d, "end")]
 
 
+def _budget(s: ast.Budget, d: int) -> list[str]:
+    head = f"budget {s.name}" + ("" if s.description is None else f" {_string(s.description)}")
+    lines = _line(d, head)
+    for c in s.components:
+        text = f"{c.name} = type {c.kind} {c.method} {_at(c.value, _SUM)}"
+        if c.sensitivity is not None:
+            text += f" sensitivity {_at(c.sensitivity, _SUM)}"
+        lines += _line(d + 1, text)
+    if s.coverage is not None:
+        lines += _line(d + 1, f"coverage {_at(s.coverage, _SUM)}")
+    if s.trials is not None:
+        seed = "" if s.seed is None else f" seed {_at(s.seed, _SUM)}"
+        lines += _line(d + 1, f"monte carlo {_at(s.trials, _SUM)}{seed}")
+    return [*lines, *_line(d, "end")]
+
+
 def _move(s: ast.Move, d: int) -> list[str]:
     targets = ", ".join(f"{t.axis} {t.mode} {_expr(t.value)}" for t in s.targets)
     return _line(d, f"move {targets}")
@@ -182,6 +198,7 @@ _STMT_HANDLERS: dict[type[Any], Callable[[Any, int], list[str]]] = {
     ast.Assign: lambda s, d: _line(d, f"{s.name} = {_value(s.value)}"),
     ast.Append: lambda s, d: _line(d, f"append {s.name} {_value(s.value)}"),
     ast.Move: _move,
+    ast.Budget: _budget,
     ast.Rotate: lambda s, d: _line(d, f"rotate table {s.mode} {_expr(s.value)}"),
     ast.Home: lambda s, d: _line(d, "home"),
     ast.Lock: lambda s, d: _line(d, f"lock {', '.join(s.axes)}"),

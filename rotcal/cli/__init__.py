@@ -38,4 +38,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("rotcal: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug: say so plainly, without a traceback
+        print(f"rotcal {args.command}: internal error ({type(exc).__name__}: {exc}); please "
+              "report it with the command and its input", file=sys.stderr)
+        return 70
     return status

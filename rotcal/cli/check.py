@@ -27,12 +27,18 @@ def add_parser(subparsers: Any) -> None:
 def run_check(args: argparse.Namespace) -> int:
     try:
         overrides = parse_sets(args.sets)
-        limits = MachineChoice.from_args(args).limits()
+        choice = MachineChoice.from_args(args)
     except UsageError as exc:
         print(f"rotcal check: error: {exc}", file=sys.stderr)
         return 1
     status = 0
     for path in args.programs:
+        try:
+            limits = choice.limits(path)
+        except UsageError as exc:
+            print(f"rotcal check: error: {exc}", file=sys.stderr)
+            status = 1
+            continue
         checked = load_and_check(path, overrides, limits)
         checked.show()
         if checked.program is None:

@@ -50,9 +50,9 @@ def load_and_check(path: Path, overrides: Mapping[str, str] | None = None,
     loaded = load_program(path, str(path))
     diagnostics = list(loaded.diagnostics)
     program = None
-    if loaded.unit is not None:
+    if loaded.unit is not None and not loaded.diagnostics:
+        # a file that failed to load would only make the checker's findings misleading
         result = check(loaded.unit, overrides, limits)
         diagnostics += result.diagnostics
-        if not loaded.diagnostics:
-            program = result.program
+        program = result.program
     return Checked(program, diagnostics, loaded.sources)

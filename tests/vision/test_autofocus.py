@@ -70,3 +70,11 @@ def test_bad_requests_fail_before_anything_moves(kwargs: dict[str, Any], message
     with pytest.raises(FocusError, match=message):
         autofocus(stage, lower, UPPER_MM, **kwargs)
     assert stage.visited_mm == []
+
+
+def test_a_range_of_half_the_depth_of_field_still_focuses() -> None:
+    stage = SyntheticFocusStage(FocusScene(11.03, shape=(128, 128)), 10.9, 11.1,
+                                rng=np.random.default_rng(3))
+    result = autofocus(stage, 10.9, 11.1)
+    assert result.best_position_mm == pytest.approx(11.03, abs=0.005)
+    assert all(10.9 <= x <= 11.1 for x in stage.visited_mm)

@@ -196,6 +196,15 @@ def test_region_offsets_stay_relative_to_the_image_centre() -> None:
     assert all(100 <= u < 200 and 20 <= v < 230 for u, v in part.points)
 
 
+def test_region_of_a_horizontal_edge() -> None:
+    image = edge_image(SHAPE, offset_px=15.6, angle_deg=-1.5, blur_sigma_px=2.0,
+                       orientation="horizontal")
+    part = measure_edge(image, "horizontal", region=Region(30, 100, 250, 200))
+    assert part.offset_px == pytest.approx(15.6, abs=0.05)
+    assert part.angle_deg == pytest.approx(-1.5, abs=0.1)
+    assert all(30 <= u < 250 and 100 <= v < 200 for u, v in part.points)
+
+
 def test_edge_outside_the_region_is_no_edge() -> None:
     image = edge_image(SHAPE, offset_px=-100.0, angle_deg=0.0, blur_sigma_px=1.0)
     with pytest.raises(NoEdgeError):

@@ -74,3 +74,12 @@ def test_three_samples_use_the_gaussian_fallback() -> None:
 def test_curves_without_a_peak_are_errors(x: list[float], m: list[float], message: str) -> None:
     with pytest.raises(FocusError, match=message):
         focus_peak(x, m)
+
+
+@given(seed=st.integers(0, 10_000), spread=st.floats(0.005, 0.05))
+def test_a_curve_of_noise_alone_is_flat(seed: int, spread: float) -> None:
+    rng = np.random.default_rng(seed)
+    x = np.sort(rng.uniform(-1.0, 1.0, 15))
+    m = 1.0 + spread * rng.standard_normal(15)
+    with pytest.raises(FocusError, match=r"flat|end of the range"):
+        focus_peak(x.tolist(), m.tolist())

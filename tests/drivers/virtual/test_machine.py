@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from typing import Any
 
@@ -101,8 +100,8 @@ def numbers_in(values: list[Any]) -> list[float]:
 
 def assert_truth_hidden(vm: VirtualMachine, secrets: list[float]) -> None:
     """No secret is among the numbers of describe() or of any public attribute."""
-    reachable = numbers_in([vm.describe()] + public_values(vm) + public_values(vm.axes)
-                           + public_values(vm.table) + public_values(vm.camera))
+    parts = (vm, vm.axes, vm.table, vm.camera)
+    reachable = numbers_in([vm.describe(), *(v for p in parts for v in public_values(p))])
     for secret in secrets:
         assert all(not math.isclose(n, secret, rel_tol=1e-12) for n in reachable), secret
 
@@ -121,6 +120,7 @@ def test_drawn_scenes_load_render_and_keep_the_truth_hidden(
         pin_mm: float, angle: float, seed: int) -> None:
     t, az = math.radians(tilt[0]), math.radians(tilt[1])
     d = [math.sin(t) * math.cos(az), math.sin(t) * math.sin(az), math.cos(t)]
+    origin = (origin[0] + 0.01371, origin[1] + 0.02939, origin[2] + 0.03113)  # no round values
     text = (f"seed = {seed}\n[axis]\norigin = [{origin[0]!r}, {origin[1]!r}, {origin[2]!r}]\n"
             f"direction = [{d[0]!r}, {d[1]!r}, {d[2]!r}]\n"
             f'[[objects]]\nkind = "cuboid"\nsize = [{size[0]!r}, {size[1]!r}, {size[2]!r}]\n'

@@ -40,8 +40,10 @@ def turn(p: npt.NDArray[np.float64], axis: npt.NDArray[np.float64], origin:
 def block_corners(size: tuple[float, float, float], position: tuple[float, float]
                   ) -> npt.NDArray[np.float64]:
     sx, sy, sz = size
-    return np.array([[position[0] + i * sx / 2, position[1] + j * sy / 2, k * sz]
-                     for i in (-1, 1) for j in (-1, 1) for k in (0, 1)]) + PAPER_ORIGIN
+    local = np.array([[position[0] + i * sx / 2, position[1] + j * sy / 2, k * sz]
+                      for i in (-1, 1) for j in (-1, 1) for k in (0, 1)])
+    out: npt.NDArray[np.float64] = local + PAPER_ORIGIN
+    return out
 
 
 def block(size: tuple[float, float, float], position: tuple[float, float]) -> str:

@@ -1,0 +1,72 @@
+"""Exact pixel-area coverage and the convex-polygon operations under it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+
+from rotcal.drivers.virtual import polygons as pg
+from rotcal.drivers.virtual.coverage import Roi, bounding_roi, coverage
+
+coords = st.floats(-20.0, 60.0)
+points = st.lists(st.tuples(coords, coords), min_size=3, max_size=12)
+
+
+def convex(pts: list[tuple[float, float]]) -> pg.Polygon:
+    return pg.hull(np.array(pts, dtype=np.float64))
+
+
+@given(points)
+def test_coverage_sums_to_the_area(pts: list[tuple[float, float]]) -> None:
+    poly = convex(pts)
+    if pg.is_empty(poly):
+        return
+    cov = coverage(poly, bounding_roi(poly))
+    assert cov.min() >= 0.0 and cov.max() <= 1.0
+    assert math.isclose(float(cov.sum(dtype=np.float64)), abs(pg.signed_area(poly)),
+                        rel_tol=1e-5, abs_tol=1e-4)
+
+
+@given(st.floats(-10.0, 10.0), st.floats(0.0, 360.0), st.floats(2.0, 30.0))
+def test_a_half_plane_edge_covers_each_pixel_by_its_exact_area(
+        offset: float, angle_deg: float, size: float) -> None:
+    """A square's pixels: exact areas from the analytic formula for axis-aligned edges, and
+    an exact total for a turned one."""
+    a = math.radians(angle_deg)
+    c, s = math.cos(a), math.sin(a)
+    square = np.array([[-size, -size], [size, -size], [size, size], [-size, size]]) / 2
+    turned = square @ np.array([[c, s], [-s, c]]) + np.array([offset, -offset])
+    cov = coverage(turned, bounding_roi(turned))
+    assert math.isclose(float(cov.sum(dtype=np.float64)), size * size, rel_tol=1e-5)
+    shifted = square + np.array([offset, 0.37 * offset])
+    roi = Roi(-40, -40, 40, 40)
+    got = coverage(shifted, roi)
+    u = np.arange(-40, 40)
+    lo, hi = shifted.min(axis=0), shifted.max(axis=0)
+    cu = np.clip(np.minimum(u + 0.5, hi[0]) - np.maximum(u - 0.5, lo[0]), 0, 1)
+    cv = np.clip(np.minimum(u + 0.5, hi[1]) - np.maximum(u - 0.5, lo[1]), 0, 1)
+    assert np.allclose(got, np.outer(cv, cu), atol=2e-6)
+
+
+@given(points, points)
+def test_subtraction_leaves_exactly_the_rest(a_pts: list[tuple[float, float]],
+                                             b_pts: list[tuple[float, float]]) -> None:
+    a, b = convex(a_pts), convex(b_pts)
+    if pg.is_empty(a) or pg.is_empty(b):
+        return
+    pieces = pg.subtract(a, b)
+    rest = sum(abs(pg.signed_area(p)) for p in pieces)
+    both = abs(pg.signed_area(pg.intersect(a, b)))
+    assert math.isclose(rest + both, abs(pg.signed_area(a)), rel_tol=1e-9, abs_tol=1e-7)
+    for p in pieces:  # nothing of b is left in the pieces
+        assert abs(pg.signed_area(pg.intersect(p, b))) < 1e-6
+
+
+def test_clip_keeps_the_inside_in_order() -> None:
+    square = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]])
+    half = pg.clip_halfplane(square, (1.0, 0.0), 1.0)  # u ≤ 1
+    assert math.isclose(pg.signed_area(half), 4.0)
+    assert np.allclose(np.sort(half[:, 0]), [0.0, 0.0, 1.0, 1.0])
