@@ -32,7 +32,15 @@ from rotcal.drivers.modbus_table import (
     check_target,
 )
 from rotcal.drivers.virtual import EXAMPLE_SCENE, Scene, VirtualMachine, load_scene, parse_scene
-from rotcal.machine import AxisLimits, Camera, Frame, LinearAxes, MachineError, RotaryTable
+from rotcal.machine import (
+    AXIS_NAMES,
+    AxisLimits,
+    Camera,
+    Frame,
+    LinearAxes,
+    MachineError,
+    RotaryTable,
+)
 
 Positive = Annotated[float, Field(gt=0.0)]
 NonNegative = Annotated[float, Field(ge=0.0)]
@@ -106,6 +114,9 @@ class AxesSection(_Section):
     driver: Literal["virtual"] = "virtual"
     # optional limits tighter than the machine's travel, mm: X = [lower, upper]
     limits_mm: dict[Literal["X", "Y", "Z"], tuple[float, float]] = {}
+
+    def limits_by_axis(self) -> dict[str, tuple[float, float]]:
+        return {str(axis): limits for axis, limits in self.limits_mm.items()}
 
     @model_validator(mode="after")
     def _ordered(self) -> AxesSection:
@@ -269,11 +280,11 @@ class LimitedAxes:
     def __init__(self, axes: LinearAxes, limits_mm: Mapping[str, tuple[float, float]]) -> None:
         self._axes = axes
         self._limits = {
-            name: self._narrowed(axes.limits(name), limits_mm.get(name)) for name in axes.names
+            name: self.narrowed(axes.limits(name), limits_mm.get(name)) for name in axes.names
         }
 
     @staticmethod
-    def _narrowed(travel: AxisLimits, configured: tuple[float, float] | None) -> AxisLimits:
+    def narrowed(travel: AxisLimits, configured: tuple[float, float] | None) -> AxisLimits:
         if configured is None:
             return travel
         return AxisLimits(max(travel.lower_mm, configured[0]), min(travel.upper_mm, configured[1]))
@@ -348,11 +359,13 @@ class ComposedMachine:
         table: RotaryTable,
         camera: Camera,
         *,
+        scene: Scene,
         clock_s: Callable[[], float],
         stoppers: tuple[Callable[[], None], ...],
         closers: tuple[Callable[[], None], ...],
         description: dict[str, Any],
     ) -> None:
+        self.scene = scene  # of the virtual parts, for the run record's provenance
         self._axes, self._table, self._camera = axes, table, camera
         self._clock_s, self._stoppers, self._closers = clock_s, stoppers, closers
         self._description = description
@@ -432,12 +445,28 @@ def _real_camera(config: MachineConfig) -> OpenCVCamera | ReplayCamera:
                         orientation=orientation, loop=camera.replay.loop)
 
 
-def build_machine(config: MachineConfig, *, scene: Scene | None = None) -> ComposedMachine:
+def checker_limits(config: MachineConfig, scene: Scene | None = None) -> dict[str, AxisLimits]:
+    """The axes' limits for the static checker, without building or connecting anything:
+    the virtual travel (from the scene, as `build_machine` picks it) within `limits_mm`."""
+    cmm = _scene_for(config, scene).spec.cmm
+    travel = (cmm.x_range, cmm.y_range, cmm.z_range)
+    configured = config.spec.axes.limits_by_axis()
+    return {
+        name: LimitedAxes.narrowed(AxisLimits(*r), configured.get(name))
+        for name, r in zip(AXIS_NAMES, travel, strict=True)
+    }
+
+
+def build_machine(
+    config: MachineConfig, *, scene: Scene | None = None, decimation: int | None = None
+) -> ComposedMachine:
     """Compose the configured machine. `scene` (e.g. `rotcal run --scene`) overrides the
-    configuration's [virtual] scene; without either, the built-in example scene is used."""
+    configuration's [virtual] scene (without either: the built-in example scene), and
+    `decimation` its [virtual] decimation."""
     spec = config.spec
-    vm = VirtualMachine(_scene_for(config, scene), decimation=spec.virtual.decimation)
-    axes: LinearAxes = LimitedAxes(vm.axes, {str(k): v for k, v in spec.axes.limits_mm.items()})
+    chosen_scene = _scene_for(config, scene)
+    vm = VirtualMachine(chosen_scene, decimation=decimation or spec.virtual.decimation)
+    axes: LinearAxes = LimitedAxes(vm.axes, spec.axes.limits_by_axis())
     stoppers: list[Callable[[], None]] = [vm.stop]
     closers: list[Callable[[], None]] = []
     table: RotaryTable
@@ -464,6 +493,7 @@ def build_machine(config: MachineConfig, *, scene: Scene | None = None) -> Compo
     virtual_clock = spec.axes.driver == "virtual"  # the axes' simulated time paces the run
     return ComposedMachine(
         axes, table, camera,
+        scene=chosen_scene,
         clock_s=vm.clock_s if virtual_clock else (lambda: time.monotonic() - start_s),
         stoppers=tuple(stoppers),
         closers=tuple(closers),
@@ -480,6 +510,8 @@ def build_machine(config: MachineConfig, *, scene: Scene | None = None) -> Compo
     )
 
 
-def load_machine(path: str | Path, *, scene: Scene | None = None) -> ComposedMachine:
+def load_machine(
+    path: str | Path, *, scene: Scene | None = None, decimation: int | None = None
+) -> ComposedMachine:
     """Read, check and compose a machine configuration (`rotcal run --machine CONFIG`)."""
-    return build_machine(load_machine_config(path), scene=scene)
+    return build_machine(load_machine_config(path), scene=scene, decimation=decimation)

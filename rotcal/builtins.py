@@ -13,9 +13,11 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from rotcal import types as t
-from rotcal.units import ANGLE, DIMENSIONLESS, PIXEL, Dimension, Quantity, power_dimension
+from rotcal.geometry import machine_to_table
+from rotcal.units import ANGLE, DIMENSIONLESS, LENGTH, PIXEL, Dimension, Quantity, power_dimension
 from rotcal.values import (
     EvalError,
+    Record,
     Region,
     Value,
     Vector,
@@ -269,6 +271,60 @@ def _region(args: Sequence[Value]) -> Value:
     return Region(u0, v0, u1, v1)
 
 
+def _to_table_rule(args: Sequence[t.Type]) -> t.Type:
+    point, calibration, angle = args
+    if not isinstance(point, t.VectorT | t.Unknown) or (
+            isinstance(point, t.VectorT) and point.dim not in (None, LENGTH)):
+        raise SignatureError(f"to_table() takes a point in mm, not {point.describe()}")
+    if not isinstance(calibration, t.RecordT | t.Unknown) or (
+            isinstance(calibration, t.RecordT) and calibration.kind != "calibration"):
+        raise SignatureError("to_table(point, axis, angle): axis is a calibration, e.g. "
+                             "calibration()")
+    if isinstance(angle, t.QuantityT) and angle.dim not in (None, ANGLE):
+        raise SignatureError("to_table(point, axis, angle): angle is an angle")
+    return t.VectorT(LENGTH)
+
+
+def _to_table(args: Sequence[Value]) -> Value:
+    point, calibration, angle = args
+    if not isinstance(point, Vector) or point.dim != LENGTH:
+        raise EvalError(f"to_table() takes a point in mm, not {kind_of(point)}")
+    if not isinstance(calibration, Record) or calibration.kind != "calibration":
+        raise EvalError("to_table(point, axis, angle): axis is a calibration")
+    origin, direction = calibration.fields["origin"], calibration.fields["direction"]
+    assert isinstance(origin, Vector) and isinstance(direction, Vector)
+    a = quantity(angle, "the table angle")
+    if a.dim != ANGLE:
+        raise EvalError(f"the table angle must be an angle, not {a}")
+    return Vector(machine_to_table(point.values, origin.values, direction.values, a.value),
+                  LENGTH)
+
+
+@dataclass(frozen=True)
+class RuntimeFunction:
+    """A function the interpreter provides at run time (it reads the machine's context,
+    e.g. the calibration store); the checker knows its type rule."""
+
+    name: str
+    min_args: int
+    max_args: int
+    signature: str
+    type_rule: TypeRule
+
+
+def _calibration_rule(args: Sequence[t.Type]) -> t.Type:
+    if args and not isinstance(args[0], t.StringT | t.Unknown | t.QuantityT):
+        raise SignatureError("calibration() takes a program name or a calibration number")
+    return t.CALIBRATION
+
+
+RUNTIME_FUNCTIONS: dict[str, RuntimeFunction] = {
+    "calibration": RuntimeFunction(
+        "calibration", 0, 1, 'calibration(), calibration("program") or calibration(number)',
+        _calibration_rule),
+}
+
+
 def _register(*builtins: Builtin) -> dict[str, Builtin]:
     return {b.name: b for b in builtins}
 
@@ -301,4 +357,5 @@ BUILTINS: dict[str, Builtin] = _register(
     Builtin("round", 1, 2, "round(x) or round(x, step)", _round_rule, _round),
     Builtin("norm", 1, 1, "norm(vector)", _norm_rule, _norm),
     Builtin("region", 4, 4, "region(u0, v0, u1, v1)", _region_rule, _region),
+    Builtin("to_table", 3, 3, "to_table(point, axis, angle)", _to_table_rule, _to_table),
 )

@@ -16,7 +16,7 @@ from typing import Any
 
 from rotcal import ast
 from rotcal import types as t
-from rotcal.builtins import BUILTINS, SignatureError
+from rotcal.builtins import BUILTINS, RUNTIME_FUNCTIONS, SignatureError
 from rotcal.diagnostics import Diagnostic, RotcalSyntaxError
 from rotcal.evaluate import Evaluator, LocatedError
 from rotcal.loader import ProgramUnit
@@ -26,8 +26,8 @@ from rotcal.units import (
     ANGLE,
     DIMENSIONLESS,
     LENGTH,
-    Dimension,
     UNIT_NAMES,
+    Dimension,
     DimensionError,
     Quantity,
     add_dimension,
@@ -40,6 +40,7 @@ from rotcal.values import Record, Region, Value, Vector
 from rotcal.walk import calls_in, descendants, names_read
 
 AXES = ("X", "Y", "Z")
+FUNCTION_NAMES = frozenset(BUILTINS) | frozenset(RUNTIME_FUNCTIONS)
 
 
 @dataclass
@@ -106,6 +107,9 @@ class _ConstantActions:
         raise NotConstant
 
     def call_procedure(self, node: ast.Call, args: list[Value]) -> Value:
+        raise NotConstant
+
+    def call_runtime(self, node: ast.Call, args: list[Value]) -> Value:
         raise NotConstant
 
 
@@ -240,7 +244,7 @@ class _Checker:
             self.error(f"parameter '{s.name}' is already declared at "
                        f"{self.param_spans[s.name]}", s.span)
             return
-        if s.name in BUILTINS:
+        if s.name in FUNCTION_NAMES:
             self.error(f"'{s.name}' is the name of a function", s.span)
         try:
             value = constant_value(s.default, self.params)
@@ -257,7 +261,7 @@ class _Checker:
         self.param_spans[s.name] = s.span
 
     def _declare_procedure(self, s: ast.Procedure) -> None:
-        if s.name in BUILTINS:
+        if s.name in FUNCTION_NAMES:
             self.error(f"'{s.name}' is a built-in function; choose another name", s.span)
         elif s.name in self.procedures:
             self.error(f"procedure '{s.name}' is already defined at "
@@ -321,7 +325,7 @@ class _Checker:
         if name in self.params:
             self.error(f"'{name}' is a parameter and cannot be given a new value", span)
             return
-        if name in self.procedures or name in BUILTINS:
+        if name in self.procedures or name in FUNCTION_NAMES:
             self.error(f"'{name}' is the name of a function", span)
             return
         unit = suffix_unit(name)
@@ -861,6 +865,8 @@ def _attribute_type(c: _Checker, e: ast.Attribute, env: Env) -> t.Type:
         ty = target.field(e.name)
         if ty is not None:
             return ty
+        if target.open:
+            return t.UNKNOWN
         known = ", ".join(f".{k}" for k, _ in target.fields)
         c.error(f"{target.describe()} has no field .{e.name} (it has {known})", e.span)
     elif not isinstance(target, t.Unknown):
@@ -894,9 +900,20 @@ def _call_type(c: _Checker, e: ast.Call, env: Env) -> t.Type:
         except (SignatureError, DimensionError) as exc:
             c.error(str(exc), e.span)
             return t.UNKNOWN
+    runtime = RUNTIME_FUNCTIONS.get(e.func)
+    if runtime is not None:
+        if not runtime.min_args <= len(args) <= runtime.max_args:
+            c.error(f"{e.func}() takes {_arity(runtime.min_args, runtime.max_args)}, not "
+                    f"{len(args)}: {runtime.signature}", e.span)
+            return t.UNKNOWN
+        try:
+            return runtime.type_rule(args)
+        except SignatureError as exc:
+            c.error(str(exc), e.span)
+            return t.UNKNOWN
     procedure = c.procedures.get(e.func)
     if procedure is None:
-        hint = _suggest(e.func, [*BUILTINS, *c.procedures])
+        hint = _suggest(e.func, [*BUILTINS, *RUNTIME_FUNCTIONS, *c.procedures])
         c.error(f"unknown function or procedure '{e.func}'{hint}", e.span)
         return t.UNKNOWN
     if len(args) != len(procedure.params):

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from typing import Any, Protocol
 
 from rotcal import ast
-from rotcal.builtins import BUILTINS
+from rotcal.builtins import BUILTINS, RUNTIME_FUNCTIONS
 from rotcal.values import (
     EvalError,
     Value,
@@ -45,6 +45,8 @@ class Actions(Protocol):
     def seek(self, node: ast.Seek, evaluator: Evaluator) -> Value: ...
 
     def call_procedure(self, node: ast.Call, args: list[Value]) -> Value: ...
+
+    def call_runtime(self, node: ast.Call, args: list[Value]) -> Value: ...
 
 
 Lookup = Callable[[ast.Name], Value]
@@ -107,6 +109,8 @@ class Evaluator:
     def _call(self, e: ast.Call) -> Value:
         args = [self(a) for a in e.args]
         builtin = BUILTINS.get(e.func)
-        if builtin is None:
-            return self.actions.call_procedure(e, args)
-        return builtin.evaluate(args)
+        if builtin is not None:
+            return builtin.evaluate(args)
+        if e.func in RUNTIME_FUNCTIONS:
+            return self.actions.call_runtime(e, args)
+        return self.actions.call_procedure(e, args)

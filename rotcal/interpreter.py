@@ -22,12 +22,14 @@ from rotcal.check import CheckedProgram
 from rotcal.evaluate import Evaluator, LocatedError
 from rotcal.machine import Frame, Machine, MachineError
 from rotcal.record import CheckEntry, RunRecord, budget_table, shown_unit, value_json
+from rotcal.store import CalibrationStore, StoreError
 from rotcal.units import (
     ANGLE,
     DIMENSIONLESS,
     LENGTH,
     PIXEL,
     Dimension,
+    DimensionError,
     Quantity,
     display_unit,
 )
@@ -112,8 +114,10 @@ class _Scope:
 
 class Interpreter:
     def __init__(self, program: CheckedProgram, machine: Machine, record: RunRecord,
-                 vision: Vision, progress: Progress | None = None) -> None:
+                 vision: Vision, progress: Progress | None = None,
+                 store: CalibrationStore | None = None) -> None:
         self.program = program
+        self.store = store
         self.machine = machine
         self.record = record
         self.vision = vision
@@ -381,6 +385,14 @@ class Interpreter:
                 calibration["direction"] = [c / norm for c in d]
             else:
                 calibration[item.name] = value_json(value, item.name)
+        if self.store is not None:
+            try:
+                saved = self.store.save(self.program.name, str(self.record.out_dir),
+                                        calibration, self.record.provenance)
+            except StoreError as exc:
+                raise RunError(str(exc), s.span) from None
+            calibration["store"] = {"path": str(getattr(self.store, "path", "")),
+                                    "id": saved.id, "saved_at": saved.saved_at}
         self.record.calibration = calibration
         self.record.journal("save_calibration", line=s.span.line, calibration=calibration)
 
@@ -430,6 +442,26 @@ class Interpreter:
         table = budget_table(s.name, s.description, components, inputs, output, combined, mc)
         self.record.budgets.append(table)
         self.record.journal("budget", line=s.span.line, **table)
+
+    def call_runtime(self, node: ast.Call, args: list[Value]) -> Value:
+        """`calibration()`: the latest calibration, one program's latest, or a numbered one."""
+        if self.store is None:
+            raise RunError("no calibration store is configured for this run", node.span)
+        try:
+            if not args:
+                stored = self.store.latest()
+            elif isinstance(args[0], str):
+                stored = self.store.latest(args[0])
+            else:
+                stored = self.store.get(whole_number(args[0], "a calibration number"))
+        except StoreError as exc:
+            raise RunError(str(exc), node.span) from None
+        self.record.journal("use_calibration", line=node.span.line, id=stored.id,
+                            program=stored.program, saved_at=stored.saved_at)
+        self.record.provenance.setdefault("calibrations_used", []).append(
+            {"id": stored.id, "program": stored.program, "saved_at": stored.saved_at,
+             "run_dir": stored.run_dir})
+        return calibration_value(stored.id, stored.calibration, node.span)
 
     # ------------------------------------------------------------ machine expressions
     def reading(self, node: ast.Reading) -> Value:
@@ -530,6 +562,30 @@ class Interpreter:
                             residual_px=m.residual_px, points_used=m.points_used,
                             points_found=m.points_found, polarity=m.polarity)
         return Record("edge", fields)
+
+
+def calibration_value(number: int, saved: Mapping[str, Any], span: ast.Span) -> Record:
+    """A stored calibration as the language sees it: origin, direction, id, and each further
+    value saved with its unit."""
+    try:
+        fields: dict[str, Value] = {
+            "origin": Vector(tuple(float(v) for v in saved["origin_mm"]), LENGTH),
+            "direction": Vector(tuple(float(v) for v in saved["direction"])),
+            "id": Quantity(float(number)),
+        }
+    except (KeyError, TypeError, ValueError):
+        raise RunError(f"calibration {number} has no origin_mm and direction", span) from None
+    for name, entry in saved.items():
+        if name in fields or not isinstance(entry, dict) or "value" not in entry:
+            continue
+        unit = entry.get("unit")
+        try:
+            if isinstance(entry["value"], (int, float)) and not isinstance(entry["value"], bool):
+                fields[name] = Quantity.of(float(entry["value"]), None if unit in (None, "1")
+                                           else str(unit).replace("µ", "u"))
+        except DimensionError:
+            continue  # a unit the language cannot write stays in the store only
+    return Record("calibration", fields)
 
 
 def _vector(value: Value, dim: Dimension, what: str, span: ast.Span) -> list[float]:

@@ -71,6 +71,7 @@ class RegionT(Type):
 class RecordT(Type):
     kind: str
     fields: tuple[tuple[str, Type], ...]
+    open: bool = False  # may hold further fields, known only at run time
 
     def field(self, name: str) -> Type | None:
         return dict(self.fields).get(name)
@@ -105,6 +106,13 @@ EDGE = RecordT(
         ("points", NUMBER),
         ("polarity", STRING),
     ),
+)
+
+
+CALIBRATION = RecordT(
+    "calibration",
+    (("origin", VectorT(LENGTH)), ("direction", VectorT(DIMENSIONLESS)), ("id", NUMBER)),
+    open=True,
 )
 
 

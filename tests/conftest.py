@@ -4,7 +4,9 @@ Select with HYPOTHESIS_PROFILE=ci|dev; the default is `dev` locally and `ci` whe
 """
 
 import os
+from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, settings
 
 settings.register_profile(
@@ -15,3 +17,9 @@ settings.register_profile(
     "dev", deadline=None, max_examples=200, suppress_health_check=[HealthCheck.too_slow]
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "dev"))
+
+
+@pytest.fixture(autouse=True)
+def _private_calibration_store(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every test gets its own calibration store, never the user's."""
+    monkeypatch.setenv("ROTCAL_STORE", str(tmp_path / "calibrations.sqlite"))

@@ -11,6 +11,7 @@ from rotcal.interpreter import Interpreter, RunOutcome
 from rotcal.loader import load_program
 from rotcal.machine import AxisLimits
 from rotcal.record import RunRecord
+from rotcal.store import SqliteStore
 from tests.fakes import FakeMachine, FakeVision
 
 
@@ -23,7 +24,8 @@ def write(tmp: Path, text: str, name: str = "prog.mprog") -> Path:
 
 def run_text(tmp: Path, text: str, machine: FakeMachine | None = None,
              vision: FakeVision | None = None,
-             overrides: dict[str, str] | None = None) -> tuple[RunOutcome, FakeMachine]:
+             overrides: dict[str, str] | None = None,
+             store: SqliteStore | None = None) -> tuple[RunOutcome, FakeMachine]:
     machine = machine or FakeMachine()
     vision = vision or FakeVision(machine=machine)
     if vision.machine is None:
@@ -35,7 +37,7 @@ def run_text(tmp: Path, text: str, machine: FakeMachine | None = None,
     result = check(loaded.unit, overrides, limits)
     assert result.program is not None, [d.message for d in result.errors]
     record = RunRecord(tmp / "run", {"program": result.program.name})
-    outcome = Interpreter(result.program, machine, record, vision).run()
+    outcome = Interpreter(result.program, machine, record, vision, store=store).run()
     return outcome, machine
 
 

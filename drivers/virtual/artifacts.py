@@ -36,7 +36,7 @@ class ArtifactSpec(Spec, ArtifactModel):
     position: tuple[float, float] = (0.0, 0.0)  # mm from O_R in the table frame at angle 0
     yaw_deg: float = Field(default=0.0, ge=-180.0, le=180.0)
     albedo: float = Field(default=1.0, gt=0.0, le=1.0)
-    texture_rms: float = Field(default=0.03, ge=0.0, le=0.3)
+    texture_rms: float = Field(default=0.05, ge=0.0, le=0.3)
 
     def footprint_mm(self) -> pg.Polygon:
         """Its outline on the table top, table frame at angle 0, mm."""
@@ -122,7 +122,7 @@ class GaugeBlock(_Box):
     kind: Literal["gauge_block"] = "gauge_block"
     name: str = Field(default="gauge", min_length=1)
     size: tuple[PositiveMm, PositiveMm, PositiveMm] = (80.0, 35.0, 9.0)
-    texture_rms: float = Field(default=0.015, ge=0.0, le=0.3)  # lapped: finer than ground
+    texture_rms: float = Field(default=0.025, ge=0.0, le=0.3)  # lapped: fainter than ground
 
 
 @artifact_kind

@@ -53,7 +53,7 @@ class Material:
     texture_tile: npt.NDArray[np.float32] | None
 
 
-Shader = Callable[[Roi], Image]
+Shader = Callable[[Roi], Image]  # a new array over the ROI (the renderer works on it in place)
 
 
 @dataclass(frozen=True)
@@ -88,10 +88,13 @@ def _roi_grid(roi: Roi) -> tuple[Vec, Vec]:
 def _textured(base: npt.ArrayLike, material: Material, roi: Roi,
               sample: Callable[[Image], Image]) -> Image:
     """base · (1 + rms·T), with T = sample(tile) the texture over the ROI."""
-    out = np.broadcast_to(np.asarray(base, dtype=np.float32), roi.shape).astype(np.float32)
+    base32 = np.asarray(base, dtype=np.float32)
     if material.texture_rms == 0.0 or material.texture_tile is None:
-        return out
-    out *= 1.0 + np.float32(material.texture_rms) * sample(material.texture_tile)
+        return np.broadcast_to(base32, roi.shape).astype(np.float32)
+    out = sample(material.texture_tile)
+    out *= np.float32(material.texture_rms)
+    out += np.float32(1.0)
+    out *= base32
     return out
 
 
@@ -346,7 +349,7 @@ class Cylinder:
                 return self._shade(plane, focus_x, lighting, roi)
             image = cache["all"][1]
             cut: Image = image[roi.v0 - box.v0:roi.v1 - box.v0, roi.u0 - box.u0:roi.u1 - box.u0]
-            return cut
+            return cut.copy()
 
         def rho_of(defocus: float) -> float:  # |rho| where the front surface has a defocus
             if defocus <= near - r:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from rotcal.drivers.virtual.polygons import Polygon
+from rotcal.drivers.virtual.polygons import Polygon, signed_area
 
 
 @dataclass(frozen=True)
@@ -52,9 +52,21 @@ def _crossings(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]
     return edge, t
 
 
+def _axis_coverage(lo: float, hi: float, first: int, n: int) -> npt.NDArray[np.float32]:
+    """Overlap of [lo, hi] with the pixels first … first + n − 1 along one axis."""
+    centres = np.arange(first, first + n, dtype=np.float64)
+    out = np.minimum(centres + 0.5, hi) - np.maximum(centres - 0.5, lo)
+    return np.clip(out, 0.0, 1.0).astype(np.float32)
+
+
 def coverage(poly: Polygon, roi: Roi) -> npt.NDArray[np.float32]:
     """Fraction of each pixel of `roi` covered by the polygon (pixel centres at integers)."""
     rows, cols = roi.shape
+    lo, hi = poly.min(axis=0), poly.max(axis=0)
+    if abs(abs(signed_area(poly)) - float(np.prod(hi - lo))) <= 1e-9 * float(np.prod(hi - lo)):
+        # a convex polygon as large as its bounding box is that box: separable, exact
+        return np.outer(_axis_coverage(lo[1], hi[1], roi.v0, rows),
+                        _axis_coverage(lo[0], hi[0], roi.u0, cols))
     # cell coordinates: pixel (u, v) spans [u - u0, u - u0 + 1) × [v - v0, v - v0 + 1)
     p = poly - np.array([roi.u0 - 0.5, roi.v0 - 0.5])
     x0, y0 = p[:, 0], p[:, 1]

@@ -73,7 +73,9 @@ def render(bodies: list[Body], view: View, blur: Blur, lighting: Lighting
             cov = coverage(pieces[0], roi)
             for p in pieces[1:]:
                 cov += coverage(p, roi)
-            layer = cov * (patch.shade(roi) - np.float32(lighting.backlight))
+            layer = patch.shade(roi)  # a fresh array: worked on in place
+            layer -= np.float32(lighting.backlight)
+            layer *= cov
             if patch.weight is not None:
                 layer *= patch.weight(roi)
             _add_blurred(image, layer, roi, sigma_px)

@@ -74,6 +74,6 @@ size = [20.0, 40.0, 30.0]     # cuboid/gauge block: x, y, z extent at table angl
 position = [0.0, 0.0]         # centre of its base, table frame at angle 0, mm from O_R
 yaw_deg = 0.0                 # turn about the table axis, away from square
 albedo = 1.0                  # reflectance of its surface
-texture_rms = 0.03            # faint machined texture, relative RMS
-                              # (default 0.015 for a lapped gauge_block)
+texture_rms = 0.05            # faint machined texture, relative RMS
+                              # (default 0.025 for a lapped gauge_block)
 """

@@ -17,8 +17,8 @@ import numpy.typing as npt
 _TILE_SEED = 0x7E7
 TEXEL_MM = 1.0e-3
 TILE_TEXELS = 2048  # period 2.048 mm, about one field of view
-MARK_LENGTH_MM = 30e-3  # correlation length along the grinding marks (assumption)
-MARK_WIDTH_MM = 2.5e-3  # across the marks (assumption)
+MARK_LENGTH_MM = 60e-3  # correlation length along the grinding marks (assumption)
+MARK_WIDTH_MM = 5e-3  # across the marks (assumption)
 
 
 @lru_cache(maxsize=4)

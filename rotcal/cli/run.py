@@ -21,6 +21,7 @@ from rotcal.cli.machines import MachineChoice, add_machine_arguments
 from rotcal.interpreter import Interpreter, RunOutcome
 from rotcal.machine import MachineError
 from rotcal.record import RunRecord, value_json
+from rotcal.store import SqliteStore, default_store_path
 from rotcal.unparse import statement_head
 
 _SHOWN = (ast.Move, ast.Rotate, ast.Home, ast.Capture, ast.ExprStmt, ast.Assign, ast.Report,
@@ -39,6 +40,9 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--out", type=Path, metavar="DIR",
                    help="where the run record goes; default runs/<UTC time>-<program name>")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--store", type=Path, metavar="PATH",
+                   help="the calibration store (SQLite); default: $ROTCAL_STORE, else "
+                        "$XDG_DATA_HOME/rotcal/calibrations.sqlite")
     add_machine_arguments(p)
     p.set_defaults(func=run_program)
 
@@ -111,7 +115,9 @@ def run_program(args: argparse.Namespace) -> int:
     }
     record = RunRecord(out, provenance)
     progress = None if args.quiet else _ProgressPrinter(sys.stderr)
-    interpreter = Interpreter(program, machine, record, rotcal.vision, progress)
+    store = SqliteStore(default_store_path(args.store))
+    record.provenance["store"] = str(store.path)
+    interpreter = Interpreter(program, machine, record, rotcal.vision, progress, store)
     outcome = interpreter.run()
     if progress is not None:
         progress.done()

@@ -13,11 +13,12 @@ import pytest
 from rotcal.drivers.config import (
     ComposedMachine,
     ConfigError,
+    checker_limits,
     load_machine,
     load_machine_config,
     parse_machine_config,
 )
-from rotcal.drivers.sim_table import SimTableServer
+from rotcal.drivers.sim_table import Fault, SimTableServer
 from rotcal.drivers.virtual import EXAMPLE_SCENE, VirtualMachine, parse_scene
 from rotcal.machine import AxisLimits, Frame, Machine, MachineError
 
@@ -141,6 +142,20 @@ def test_configured_axis_limits_are_enforced_before_moving(tmp_path: Path) -> No
     assert composed.axes.read("X") == pytest.approx(150.0, abs=1e-3)
 
 
+def test_checker_limits_are_the_travel_within_the_configured_limits(tmp_path: Path) -> None:
+    config = load_machine_config(config_file(tmp_path, "[axes]\nlimits_mm = { Z = [-5.0, 5.0] }\n"))
+    limits = checker_limits(config, SCENE)
+    assert limits["Z"] == AxisLimits(-5.0, 5.0)
+    assert limits["X"] == AxisLimits(*SCENE.spec.cmm.x_range)
+
+
+def test_the_scene_and_decimation_given_override_the_configuration(tmp_path: Path) -> None:
+    other = parse_scene("seed = 11\n", "other")
+    composed = load_machine(config_file(tmp_path, DECIMATED), scene=other, decimation=32)
+    assert composed.scene is other
+    assert composed.camera.shape == (1536 // 32, 2048 // 32)
+
+
 def test_a_replay_camera_is_stamped_with_the_machine_readings(tmp_path: Path) -> None:
     folder = tmp_path / "recorded"
     folder.mkdir()
@@ -196,3 +211,19 @@ def test_the_hybrid_machine_sees_what_the_all_virtual_machine_sees(tmp_path: Pat
         assert seen_hybrid.table_deg == seen_virtual.table_deg
         assert seen_hybrid.readings_mm == seen_virtual.readings_mm
         assert np.array_equal(seen_hybrid.pixels, seen_virtual.pixels)
+
+
+def test_after_a_failed_hybrid_move_the_world_stands_where_the_real_table_stopped(
+    tmp_path: Path,
+) -> None:
+    served_vm = VirtualMachine(SCENE)
+    with SimTableServer(served_vm.table, time_scale=1.0) as served:  # 90 deg: 1.45 s
+        composed = load_machine(config_file(tmp_path, hybrid_text(served.port)), scene=SCENE)
+        served.inject(Fault.DRIVE_FAULT, on_next_move=True, after_s=0.3)
+        with pytest.raises(MachineError, match="drive fault code 1"):
+            composed.table.rotate_to(90.0)
+        stopped_deg = composed.table.read_angle()
+        frame = composed.camera.capture()
+        composed.close()
+    assert 0.0 < stopped_deg < 90.0
+    assert frame.table_deg == stopped_deg == served_vm.table.read_angle()

@@ -1,0 +1,158 @@
+"""The virtual machine: render speed at full resolution, render accuracy with noise off, and
+the simulated machine time of a reference focus seek and edge seek."""
+
+from __future__ import annotations
+
+import statistics
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from bench.common import Row, Section
+from rotcal.drivers.virtual import VirtualMachine, load_scene, parse_scene
+
+SCENES = Path(__file__).resolve().parents[1] / "programs" / "scenes"
+ORIGIN = np.array([204.8328, 278.4686, -10.2804])
+REPEATS = 12
+
+
+def _ms_per_capture(vm: VirtualMachine) -> float:
+    vm.camera.capture()  # warm: texture tile, noise table
+    times = []
+    for _ in range(REPEATS):
+        t0 = time.perf_counter()
+        vm.camera.capture()
+        times.append(time.perf_counter() - t0)
+    return 1e3 * statistics.median(times)
+
+
+def _block_machine(errors: bool = True, texture: bool = True) -> VirtualMachine:
+    text = (SCENES / "calibrate_axis.toml").read_text()
+    if not errors:
+        text += "\n[errors]\nenabled = false\n"
+    if not texture:
+        text = text.replace('kind = "cuboid"', 'kind = "cuboid"\ntexture_rms = 0.0')
+    return VirtualMachine(parse_scene(text, "calibrate_axis.toml"))
+
+
+def _front_x() -> float:
+    return float(ORIGIN[0] + 1.5 - 10.0)
+
+
+def _lapvar(pixels: npt.NDArray[np.integer]) -> float:
+    lap = cv2.Laplacian(pixels.astype(np.float32), cv2.CV_32F, ksize=3)
+    return float(lap[8:-8, 8:-8].var())
+
+
+def speed_rows() -> list[Row]:
+    rows = []
+    vm = _block_machine()
+    edge_y = float(ORIGIN[1] - 2.0 + 20.0)
+    vm.axes.move_to({"X": _front_x(), "Y": edge_y + 0.3, "Z": float(ORIGIN[2] + 15.0)})
+    ms = _ms_per_capture(vm)
+    rows.append(Row("full-resolution capture, block edge in view (2048 × 1536, 12 bit, "
+                    "noise on)", ms, "ms", target="< 100 ms on one core", met=ms < 100.0))
+    vm.axes.move_to({"Y": edge_y - 5.0})
+    ms = _ms_per_capture(vm)
+    rows.append(Row("full-resolution capture, face fills the field", ms, "ms",
+                    target="< 100 ms on one core", met=ms < 100.0))
+    vm.table.rotate_to(30.0)
+    vm.axes.move_to({"X": _front_x() + 1.0})
+    ms = _ms_per_capture(vm)
+    rows.append(Row("full-resolution capture, table at 30° (oblique faces)", ms, "ms",
+                    note="faces at a slant are blended over several blur levels"))
+    pin = VirtualMachine(load_scene(SCENES / "multiangle.toml"))
+    pin.axes.move_to({"X": float(ORIGIN[0] + 12.0 - 1.5), "Y": float(ORIGIN[1] + 5.0 + 1.2),
+                      "Z": 0.0})
+    ms = _ms_per_capture(pin)
+    rows.append(Row("full-resolution capture, backlit pin (multiangle scene)", ms, "ms",
+                    note="a curved surface is shaded per pixel"))
+    small = VirtualMachine(load_scene(SCENES / "calibrate_axis.toml"), decimation=4)
+    small.axes.move_to({"X": _front_x(), "Y": edge_y + 0.3, "Z": float(ORIGIN[2] + 15.0)})
+    rows.append(Row("decimated capture (4×: 512 × 384), as the tests use", _ms_per_capture(small),
+                    "ms"))
+    return rows
+
+
+def accuracy_rows() -> list[Row]:
+    """Noise off, full resolution: where the rendered edge and the sharpness peak fall."""
+    vm = _block_machine(errors=False, texture=False)
+    edge_y = float(ORIGIN[1] - 2.0 + 20.0)
+    worst = 0.0
+    for offset in (-0.7731, -0.2113, 0.3007, 0.9011):
+        vm.axes.move_to({"X": _front_x(), "Y": edge_y + offset, "Z": float(ORIGIN[2] + 15.0)})
+        px = vm.camera.capture().pixels.astype(np.float64)
+        rows_, cols = px.shape
+        line = px[rows_ // 2]
+        covered = ((line - line[0]) / (line[-1] - line[0])).sum()
+        measured = (cols - 0.5) - covered
+        expected = (cols - 1) / 2 + offset / 1.15e-3
+        worst = max(worst, abs(measured - expected))
+    out = [Row("rendered vertical edge vs geometry, worst of 4 (noise off, area method)",
+               worst, "px", target="≤ 0.01 px", met=worst <= 0.01)]
+    vm = _block_machine(errors=False)
+    vm.axes.move_to({"Y": edge_y - 5.0, "Z": float(ORIGIN[2] + 15.0)})
+    scan = _front_x() + np.arange(-0.0213, 0.0201, 0.002)
+    measures = []
+    for x in scan:
+        vm.axes.move_to({"X": float(x)})
+        measures.append(_lapvar(vm.camera.capture().pixels))
+    i = int(np.argmax(measures))
+    sel = slice(max(i - 4, 0), i + 5)
+    c2, c1, _ = np.polyfit(scan[sel], np.log(np.asarray(measures)[sel]), 2)
+    error_um = abs(-c1 / (2 * c2) - _front_x()) * 1e3
+    out.append(Row("Laplacian-variance sharpness peak vs true face (noise off, 2 µm scan)",
+                   error_um, "µm", target="≤ 0.5 µm", met=error_um <= 0.5))
+    return out
+
+
+def seek_rows() -> list[Row]:
+    """Simulated machine time of two reference procedures on the calibration scene."""
+    vm = VirtualMachine(load_scene(SCENES / "calibrate_axis.toml"))
+    y = float(ORIGIN[1] - 2.0 + 5.0)
+    vm.axes.move_to({"X": _front_x() - 0.8, "Y": y, "Z": float(ORIGIN[2] + 15.0)})
+    t0 = vm.clock_s()
+    best = _front_x() - 0.8
+    for step, half in ((0.05, 1.2), (0.005, 0.06)):  # coarse then fine, 25 + 25 frames
+        centre = best
+        scores = []
+        positions = centre + np.arange(-half, half + step / 2, step)
+        for x in positions:
+            vm.axes.move_to({"X": float(x)})
+            scores.append(_lapvar(vm.camera.capture().pixels))
+        best = float(positions[int(np.argmax(scores))])
+    focus_s = vm.clock_s() - t0
+    rows = [Row("focus seek: 25 coarse (50 µm) + 25 fine (5 µm) frames, simulated", focus_s,
+                "s", note=f"best frame {1e3 * (best - _front_x()):+.1f} µm from the face")]
+    vm.axes.lock("X")
+    vm.axes.lock("Z")
+    t0 = vm.clock_s()
+    found = False
+    yy = y
+    while not found:  # step along +Y by most of a field until the left edge shows
+        yy += 2.0
+        vm.axes.move_to({"Y": yy})
+        row = vm.camera.capture().pixels[768].astype(np.float64)
+        found = bool(row.min() < 0.5 * row.max())
+    rows.append(Row("edge seek: Y in 2 mm steps from 15 mm inside the face until the "
+                    "edge shows, simulated", vm.clock_s() - t0, "s"))
+    return rows
+
+
+def run() -> list[Section]:
+    cv2.setNumThreads(1)
+    try:
+        return [
+            Section("Virtual machine: capture speed", speed_rows(), notes=[
+                "median of 12 captures, cv2 limited to one thread; calibrate_axis.toml "
+                "scene, errors on (scale, table, noise)"]),
+            Section("Virtual machine: render geometry, noise off", accuracy_rows()),
+            Section("Virtual machine: simulated machine time", seek_rows(), notes=[
+                "trapezoidal moves 50 mm/s, 200 mm/s², settle 0.1 s; frame 5 ms exposure + "
+                "8 ms transfer; a procedure's cycle time is what the run record reports"]),
+        ]
+    finally:
+        cv2.setNumThreads(-1)
