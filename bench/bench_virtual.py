@@ -29,27 +29,32 @@ def _ms_per_capture(vm: VirtualMachine) -> float:
     return 1e3 * statistics.median(times)
 
 
-def _block_machine(errors: bool = True, texture: bool = True) -> VirtualMachine:
-    text = (SCENES / "calibrate_axis.toml").read_text()
-    if not errors:
-        text += "\n[errors]\nenabled = false\n"
+def _square_block(texture: bool) -> VirtualMachine:
+    """The calibration block squared (yaw 0) on an ideal machine: geometry is exact."""
+    text = (SCENES / "calibrate_axis.toml").read_text().replace("yaw_deg = 0.005",
+                                                               "yaw_deg = 0.0")
+    text += "\n[errors]\nenabled = false\n"
     if not texture:
         text = text.replace('kind = "cuboid"', 'kind = "cuboid"\ntexture_rms = 0.0')
-    return VirtualMachine(parse_scene(text, "calibrate_axis.toml"))
+    return VirtualMachine(parse_scene(text, "calibrate_axis.toml (square, no errors)"))
 
 
 def _front_x() -> float:
     return float(ORIGIN[0] + 1.5 - 10.0)
 
 
-def _lapvar(pixels: npt.NDArray[np.integer]) -> float:
-    lap = cv2.Laplacian(pixels.astype(np.float32), cv2.CV_32F, ksize=3)
-    return float(lap[8:-8, 8:-8].var())
+def _lapvar(pixels: npt.NDArray[np.integer], smooth_px: float = 0.0) -> float:
+    """Variance of the 3×3 Laplacian, after a Gaussian of `smooth_px` if given (LoG)."""
+    img: npt.NDArray[np.float32] = np.asarray(pixels, dtype=np.float32)
+    if smooth_px:
+        img = np.asarray(cv2.GaussianBlur(img, (0, 0), smooth_px), dtype=np.float32)
+    lap = cv2.Laplacian(img, cv2.CV_32F, ksize=3)
+    return float(lap[16:-16, 16:-16].var())
 
 
 def speed_rows() -> list[Row]:
     rows = []
-    vm = _block_machine()
+    vm = VirtualMachine(load_scene(SCENES / "calibrate_axis.toml"))
     edge_y = float(ORIGIN[1] - 2.0 + 20.0)
     vm.axes.move_to({"X": _front_x(), "Y": edge_y + 0.3, "Z": float(ORIGIN[2] + 15.0)})
     ms = _ms_per_capture(vm)
@@ -79,7 +84,7 @@ def speed_rows() -> list[Row]:
 
 def accuracy_rows() -> list[Row]:
     """Noise off, full resolution: where the rendered edge and the sharpness peak fall."""
-    vm = _block_machine(errors=False, texture=False)
+    vm = _square_block(texture=False)
     edge_y = float(ORIGIN[1] - 2.0 + 20.0)
     worst = 0.0
     for offset in (-0.7731, -0.2113, 0.3007, 0.9011):
@@ -90,10 +95,10 @@ def accuracy_rows() -> list[Row]:
         covered = ((line - line[0]) / (line[-1] - line[0])).sum()
         measured = (cols - 0.5) - covered
         expected = (cols - 1) / 2 + offset / 1.15e-3
-        worst = max(worst, abs(measured - expected))
+        worst = max(worst, float(abs(measured - expected)))
     out = [Row("rendered vertical edge vs geometry, worst of 4 (noise off, area method)",
                worst, "px", target="≤ 0.01 px", met=worst <= 0.01)]
-    vm = _block_machine(errors=False)
+    vm = _square_block(texture=True)
     vm.axes.move_to({"Y": edge_y - 5.0, "Z": float(ORIGIN[2] + 15.0)})
     scan = _front_x() + np.arange(-0.0213, 0.0201, 0.002)
     measures = []
@@ -103,7 +108,7 @@ def accuracy_rows() -> list[Row]:
     i = int(np.argmax(measures))
     sel = slice(max(i - 4, 0), i + 5)
     c2, c1, _ = np.polyfit(scan[sel], np.log(np.asarray(measures)[sel]), 2)
-    error_um = abs(-c1 / (2 * c2) - _front_x()) * 1e3
+    error_um = float(abs(-c1 / (2 * c2) - _front_x()) * 1e3)
     out.append(Row("Laplacian-variance sharpness peak vs true face (noise off, 2 µm scan)",
                    error_um, "µm", target="≤ 0.5 µm", met=error_um <= 0.5))
     return out
@@ -116,17 +121,18 @@ def seek_rows() -> list[Row]:
     vm.axes.move_to({"X": _front_x() - 0.8, "Y": y, "Z": float(ORIGIN[2] + 15.0)})
     t0 = vm.clock_s()
     best = _front_x() - 0.8
-    for step, half in ((0.05, 1.2), (0.005, 0.06)):  # coarse then fine, 25 + 25 frames
+    for step, half in ((0.05, 1.2), (0.005, 0.06)):  # coarse then fine, 49 + 25 frames
         centre = best
         scores = []
         positions = centre + np.arange(-half, half + step / 2, step)
         for x in positions:
             vm.axes.move_to({"X": float(x)})
-            scores.append(_lapvar(vm.camera.capture().pixels))
+            scores.append(_lapvar(vm.camera.capture().pixels, smooth_px=1.5))
         best = float(positions[int(np.argmax(scores))])
     focus_s = vm.clock_s() - t0
-    rows = [Row("focus seek: 25 coarse (50 µm) + 25 fine (5 µm) frames, simulated", focus_s,
-                "s", note=f"best frame {1e3 * (best - _front_x()):+.1f} µm from the face")]
+    rows = [Row("focus seek: 49 coarse (50 µm) + 25 fine (5 µm) frames, LoG σ 1.5 px, "
+                "simulated", focus_s, "s",
+                note=f"best frame {1e3 * (best - _front_x()):+.1f} µm from the face")]
     vm.axes.lock("X")
     vm.axes.lock("Z")
     t0 = vm.clock_s()

@@ -69,8 +69,8 @@ class Vision(Protocol):
     """The image measurements the language's vision statements need."""
 
     def measure_edge(self, image: npt.NDArray[Any], orientation: Orientation, *,
-                     region: PixelRegion | None = None,
-                     polarity: Polarity | None = None) -> EdgeMeasurement: ...
+                     region: PixelRegion | None = None, polarity: Polarity | None = None,
+                     full_scale_level: float | None = None) -> EdgeMeasurement: ...
 
     def autofocus(self, stage: FocusStage, lower_mm: float, upper_mm: float, *,
                   region: PixelRegion | None = None) -> FocusResult: ...
@@ -508,7 +508,8 @@ class Interpreter:
     def _measure(self, frame: Frame, orientation: Orientation, polarity: Polarity | None,
                  region: PixelRegion | None) -> EdgeMeasurement:
         return self.vision.measure_edge(frame.pixels, orientation, region=region,
-                                        polarity=polarity)
+                                        polarity=polarity,
+                                        full_scale_level=2.0**frame.bit_depth - 1)
 
     def edge(self, node: ast.Edge, evaluator: Evaluator) -> Value:
         if self.last_frame is None:

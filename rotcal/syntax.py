@@ -365,7 +365,7 @@ class _ToAst(Transformer[Token, Any]):
 
     def return_stmt(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return ast.Return(value=c[0], span=span)
+        return ast.Return(value=c[0] if c else None, span=span)
 
     def assignment(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)

@@ -138,8 +138,8 @@ class FakeVision:
     machine: FakeMachine | None = None
 
     def measure_edge(self, image: npt.NDArray[Any], orientation: Orientation, *,
-                     region: Region | None = None,
-                     polarity: Polarity | None = None) -> EdgeMeasurement:
+                     region: Region | None = None, polarity: Polarity | None = None,
+                     full_scale_level: float | None = None) -> EdgeMeasurement:
         y = self.machine.positions["Y"] if self.machine else 0.0
         low, high = self.edge_band_mm
         if not low <= y <= high:

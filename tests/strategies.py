@@ -90,7 +90,19 @@ simple_statements = st.one_of(
     st.builds(lambda items: ast.SaveCalibration(items=tuple(items)), st.lists(
         st.builds(lambda n, v: ast.SaveItem(name=n, value=v), names, expressions),
         min_size=1, max_size=2)),
-    st.builds(lambda v: ast.Return(value=v), st.none() | expressions),
+    st.builds(lambda v: ast.Return(value=v), st.none() | values),
+    st.builds(
+        lambda n, d, cs, k, trials, seed: ast.Budget(
+            name=n, description=d, components=tuple(cs), coverage=k, trials=trials,
+            seed=None if trials is None else seed),
+        names, st.none() | strings,
+        st.lists(st.builds(
+            lambda n, kind, v, sens, i: ast.BudgetComponent(
+                name=n, kind=kind, method=("single", "mean")[i % 2] if kind == "A" else
+                ("uniform", "triangular", "normal")[i % 3], value=v, sensitivity=sens),
+            names, st.sampled_from(["A", "B"]), expressions, st.none() | expressions,
+            st.integers(0, 5)), max_size=3),
+        st.none() | expressions, st.none() | expressions, st.none() | expressions),
 )
 
 

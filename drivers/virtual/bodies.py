@@ -20,7 +20,7 @@ import numpy.typing as npt
 
 from rotcal.drivers.virtual import polygons as pg
 from rotcal.drivers.virtual.coverage import Roi, bounding_roi
-from rotcal.drivers.virtual.optics import Blur, View
+from rotcal.drivers.virtual.optics import Blur, View, blur_radius_px
 from rotcal.drivers.virtual.texture import TEXEL_MM, TILE_TEXELS
 
 Vec = npt.NDArray[np.float64]
@@ -28,7 +28,8 @@ Image = npt.NDArray[np.float32]
 _FACING_EPS = 1e-9  # |n_x| below this: a face seen exactly edge-on
 _HALF_GRID_TEXELS = 1.5  # texture sampled on a half grid when a pixel spans ≤ this many
 _GRAZING = 0.02  # a face turned further than this (cos) shows its texture foreshortened
-# ≥ 50×, far below a pixel: it is rendered at its mean brightness
+# ≥ 50×, far below a pixel: it is rendered at its mean brightness, over coarser blur levels
+_GRAZING_STRIDE = 8
 
 
 @dataclass(frozen=True)
@@ -77,6 +78,13 @@ class Body(Protocol):
         ...
 
     def patches(self, view: View, blur: Blur, lighting: Lighting) -> list[Patch]: ...
+
+
+def within_reach(poly: pg.Polygon, view: View, blur: Blur) -> pg.Polygon:
+    """The part of a polygon whose light can reach the sensor through the widest blur."""
+    reach = blur_radius_px(blur.max_sigma_mm / view.pixel_mm) + 2.0
+    return pg.clip_rect(poly, -reach, -reach, view.width_px - 1 + reach,
+                        view.height_px - 1 + reach)
 
 
 def _roi_grid(roi: Roi) -> tuple[Vec, Vec]:
@@ -208,7 +216,7 @@ class ConvexPolyhedron:
             if n[0] >= -_FACING_EPS:
                 continue
             corners = self.vertices[list(f.indices)]
-            poly = pg.ccw(view.to_px(corners[:, 1], corners[:, 2]))
+            poly = within_reach(pg.ccw(view.to_px(corners[:, 1], corners[:, 2])), view, blur)
             if pg.is_empty(poly):
                 continue
             c = float(n @ corners[0])
@@ -220,7 +228,9 @@ class ConvexPolyhedron:
     def _face_patches(self, f: Face, poly: pg.Polygon, depth: Vec, plane: Vec, focus_x: float,
                       blur: Blur, lighting: Lighting) -> list[Patch]:
         defocus = poly @ depth[:2] + depth[2] - focus_x
-        levels = blur.levels(float(defocus.min()), float(defocus.max()))
+        grazing = -f.normal[0] < _GRAZING
+        levels = blur.levels(float(defocus.min()), float(defocus.max()),
+                             stride=_GRAZING_STRIDE if grazing else 1)
         gradient = depth - np.array([0.0, 0.0, focus_x])  # defocus = gradient · (u, v, 1)
         rows3 = np.vstack([depth, plane])  # (x, y, z) = rows3 · (u, v, 1)
         s1 = f.e1 @ rows3 - np.array([0.0, 0.0, f.e1 @ f.origin])
@@ -229,7 +239,7 @@ class ConvexPolyhedron:
         texel[:, 2] += np.array(f.texture_offset_texels)
         base = float(lighting.radiance(self.material.albedo, -f.normal[0]))
         material = self.material
-        if -f.normal[0] < _GRAZING:
+        if grazing:
             material = Material(material.albedo, 0.0, None)
 
         def shade(roi: Roi) -> Image:
@@ -320,7 +330,7 @@ class Cylinder:
         return float(c[0] + x[0])
 
     def patches(self, view: View, blur: Blur, lighting: Lighting) -> list[Patch]:
-        sil = self.silhouette(view)
+        sil = within_reach(self.silhouette(view), view, blur)
         if pg.is_empty(sil):
             return []
         plane = view.plane_affine()
@@ -331,14 +341,14 @@ class Cylinder:
         r = self.radius_mm
         mid = self.base + 0.5 * self.height_mm * self.axis
         near = mid[0] - view.focus_mm[0]  # defocus of the rim, where the surface is edge-on
-        levels = blur.levels(near - r, near)
+        rho = sil @ grad[:2] + grad[2]  # the visible part's span across the axis
+        rho_lo = 0.0 if rho.min() <= 0.0 <= rho.max() else float(np.abs(rho).min())
+        rho_hi = float(np.abs(rho).max())
+        levels = blur.levels(near - math.sqrt(max(r * r - min(rho_lo, r) ** 2, 0.0)),
+                             near - math.sqrt(max(r * r - min(rho_hi, r) ** 2, 0.0)))
         focus_x = view.focus_mm[0]
         cache: dict[str, tuple[Roi, Image]] = {}
-        # every patch's pixels lie within the blur's widest reach of the image
-        reach = math.ceil(4.0 * blur.max_sigma_mm / view.pixel_mm) + 2
-        sil_box = bounding_roi(sil)
-        box = Roi(max(sil_box.u0, -reach), max(sil_box.v0, -reach),
-                  min(sil_box.u1, view.width_px + reach), min(sil_box.v1, view.height_px + reach))
+        box = bounding_roi(sil)  # every patch's ROI lies inside
 
         def shade(roi: Roi) -> Image:
             """Shaded once per view on the visible box, then cut to each patch's ROI."""

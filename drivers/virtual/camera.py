@@ -31,8 +31,8 @@ from rotcal.drivers.virtual.world import World
 from rotcal.machine import AXIS_NAMES, Frame
 
 
-# Standard normal deviates by inverse-CDF lookup from 16-bit uniforms: 5× faster than
-# numpy's generator on a full frame; the tails stop at ±4.3σ, harmless for pixel noise.
+# Standard normal deviates by inverse-CDF lookup from 16-bit uniforms: about twice as fast
+# as numpy's generator on a full frame; the tails stop at ±4.3σ, harmless for pixel noise.
 @lru_cache(maxsize=1)
 def _normal_table() -> npt.NDArray[np.float32]:
     inv = NormalDist().inv_cdf

@@ -56,7 +56,8 @@ def _axis_coverage(lo: float, hi: float, first: int, n: int) -> npt.NDArray[np.f
     """Overlap of [lo, hi] with the pixels first … first + n − 1 along one axis."""
     centres = np.arange(first, first + n, dtype=np.float64)
     out = np.minimum(centres + 0.5, hi) - np.maximum(centres - 0.5, lo)
-    return np.clip(out, 0.0, 1.0).astype(np.float32)
+    share: npt.NDArray[np.float32] = np.clip(out, 0.0, 1.0).astype(np.float32)
+    return share
 
 
 def coverage(poly: Polygon, roi: Roi) -> npt.NDArray[np.float32]:
@@ -65,8 +66,9 @@ def coverage(poly: Polygon, roi: Roi) -> npt.NDArray[np.float32]:
     lo, hi = poly.min(axis=0), poly.max(axis=0)
     if abs(abs(signed_area(poly)) - float(np.prod(hi - lo))) <= 1e-9 * float(np.prod(hi - lo)):
         # a convex polygon as large as its bounding box is that box: separable, exact
-        return np.outer(_axis_coverage(lo[1], hi[1], roi.v0, rows),
-                        _axis_coverage(lo[0], hi[0], roi.u0, cols))
+        box: npt.NDArray[np.float32] = np.outer(_axis_coverage(lo[1], hi[1], roi.v0, rows),
+                                                _axis_coverage(lo[0], hi[0], roi.u0, cols))
+        return box
     # cell coordinates: pixel (u, v) spans [u - u0, u - u0 + 1) × [v - v0, v - v0 + 1)
     p = poly - np.array([roi.u0 - 0.5, roi.v0 - 0.5])
     x0, y0 = p[:, 0], p[:, 1]

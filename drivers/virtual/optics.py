@@ -63,7 +63,7 @@ class Blur:
         g = self.diffraction_sigma_mm * math.sinh(self.band_step * abs(index))
         return math.copysign(2.0 * g / self.numerical_aperture, index)
 
-    def levels(self, lo_mm: float, hi_mm: float) -> list[float]:
+    def levels(self, lo_mm: float, hi_mm: float, stride: int = 1) -> list[float]:
         """Defocus levels (mm) at which a surface spanning lo..hi of defocus is blurred.
 
         Levels sit at geometric blur σ_d·sinh(step·n), n = 0, ±1, …: thin steps near focus,
@@ -71,19 +71,26 @@ class Blur:
         gets one level, its own mean defocus (a face square to the camera is blurred
         exactly as far as it is from focus); a wider one gets the grid levels spanning it,
         and the renderer blends them with hat weights (a partition of unity, no seams).
+        `stride` > 1 keeps every stride-th level only, for surfaces where little light is.
         """
         sd = self.diffraction_sigma_mm
         g_max = math.sqrt(max(self.max_sigma_mm ** 2 - sd ** 2, 0.0))
         n_max = math.ceil(math.asinh(g_max / sd) / self.band_step)
         a, b = self._index(lo_mm, n_max), self._index(hi_mm, n_max)
-        if round(a) == round(b):
+        if round(a / stride) == round(b / stride):
             return [0.5 * (lo_mm + hi_mm)]
-        return [self._defocus(n) for n in range(math.floor(a), math.ceil(b) + 1)]
+        first, last = math.floor(a / stride), math.ceil(b / stride)
+        return [self._defocus(stride * n) for n in range(first, last + 1)]
+
+
+def blur_radius_px(sigma_px: float) -> int:
+    """How far a blur of `sigma_px` spreads light: 4σ (the rest is < 1e-4 of it)."""
+    return max(1, math.ceil(4.0 * sigma_px))
 
 
 def gaussian_kernel(sigma_px: float) -> npt.NDArray[np.float32]:
-    """A normalised 1-D Gaussian, radius ⌈4σ⌉ (the tails beyond hold < 1e-4 of the weight)."""
-    radius = max(1, math.ceil(4.0 * sigma_px))  # = render.blur_radius_px
+    """A normalised 1-D Gaussian of radius `blur_radius_px`."""
+    radius = blur_radius_px(sigma_px)
     x = np.arange(-radius, radius + 1, dtype=np.float64)
     k = np.exp(-0.5 * (x / sigma_px) ** 2)
     out: npt.NDArray[np.float32] = (k / k.sum()).astype(np.float32)

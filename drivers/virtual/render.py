@@ -23,7 +23,7 @@ import numpy.typing as npt
 from rotcal.drivers.virtual import polygons as pg
 from rotcal.drivers.virtual.bodies import Body, Lighting
 from rotcal.drivers.virtual.coverage import Roi, bounding_roi, coverage
-from rotcal.drivers.virtual.optics import Blur, View, gaussian_kernel
+from rotcal.drivers.virtual.optics import Blur, View, blur_radius_px, gaussian_kernel
 
 _MIN_OVERLAP_PX2 = 1e-6  # overlaps smaller than this hide nothing a pixel could show
 _COARSE_SIGMA_PX = 4.0  # blurs wider than 2× this run on a coarser grid
@@ -87,23 +87,21 @@ def _union_roi(rois: list[Roi]) -> Roi:
                max(r.u1 for r in rois), max(r.v1 for r in rois))
 
 
-def _blurred(layer: npt.NDArray[np.float32], sigma_px: float, pad: int
-             ) -> npt.NDArray[np.float32]:
-    """The layer, padded by `pad` on every side, blurred by a Gaussian of `sigma_px`.
+def _blurred(src: npt.NDArray[np.float32], sigma_px: float) -> npt.NDArray[np.float32]:
+    """`src` blurred by a Gaussian of `sigma_px`, zeros beyond its border, same size.
 
     Wide blurs (far from focus) are done on a coarser grid: average f×f blocks, blur by the
     remaining width, interpolate back. This keeps the flux, and the extra spread of the
     block average (f²/12) and of the linear interpolation (f²/6) is taken off the blur.
     """
-    padded = cv2.copyMakeBorder(layer, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0.0)
     f = int(sigma_px // _COARSE_SIGMA_PX)
     if f < 2:
         kernel = gaussian_kernel(sigma_px)
-        return np.asarray(cv2.sepFilter2D(padded, cv2.CV_32F, kernel, kernel,
+        return np.asarray(cv2.sepFilter2D(src, cv2.CV_32F, kernel, kernel,
                                           borderType=cv2.BORDER_CONSTANT))
-    h, w = padded.shape
+    h, w = src.shape
     hc, wc = -(-h // f), -(-w // f)
-    grid = cv2.copyMakeBorder(padded, 0, hc * f - h, 0, wc * f - w, cv2.BORDER_CONSTANT,
+    grid = cv2.copyMakeBorder(src, 0, hc * f - h, 0, wc * f - w, cv2.BORDER_CONSTANT,
                               value=0.0)
     coarse = cv2.resize(grid, (wc, hc), interpolation=cv2.INTER_AREA)
     kernel = gaussian_kernel(math.sqrt(sigma_px ** 2 - f * f / 4.0) / f)
@@ -115,18 +113,23 @@ def _blurred(layer: npt.NDArray[np.float32], sigma_px: float, pad: int
 
 def _add_blurred(image: npt.NDArray[np.float32], layer: npt.NDArray[np.float32], roi: Roi,
                  sigma_px: float) -> None:
-    """Blur `layer` (laid on `roi`) and add the part that falls on the image."""
+    """Blur `layer` (laid on `roi`) and add the part that falls on the image.
+
+    Only the image pixels the blur can reach are computed: the layer is cut (or padded
+    with zeros) to that output window widened by the blur radius r.
+    """
     r = blur_radius_px(sigma_px)
-    blurred = _blurred(layer, sigma_px, r)
-    u0, v0 = roi.u0 - r, roi.v0 - r  # image position of blurred[0, 0]
     h, w = image.shape
-    a0, b0 = max(u0, 0), max(v0, 0)
-    a1, b1 = min(u0 + blurred.shape[1], w), min(v0 + blurred.shape[0], h)
-    if a1 <= a0 or b1 <= b0:
+    o_u0, o_v0 = max(0, roi.u0 - r), max(0, roi.v0 - r)
+    o_u1, o_v1 = min(w, roi.u1 + r), min(h, roi.v1 + r)
+    if o_u1 <= o_u0 or o_v1 <= o_v0:
         return
-    image[b0:b1, a0:a1] += blurred[b0 - v0:b1 - v0, a0 - u0:a1 - u0]
-
-
-def blur_radius_px(sigma_px: float) -> int:
-    """How far a blur of `sigma_px` spreads light: 4σ (the rest is < 1e-4 of it)."""
-    return max(1, math.ceil(4.0 * sigma_px))
+    i_u0, i_v0, i_u1, i_v1 = o_u0 - r, o_v0 - r, o_u1 + r, o_v1 + r  # input window
+    src = layer[max(0, i_v0 - roi.v0):layer.shape[0] - max(0, roi.v1 - i_v1),
+                max(0, i_u0 - roi.u0):layer.shape[1] - max(0, roi.u1 - i_u1)]
+    pads = (max(0, roi.v0 - i_v0), max(0, i_v1 - roi.v1),
+            max(0, roi.u0 - i_u0), max(0, i_u1 - roi.u1))
+    if any(pads):
+        src = np.asarray(cv2.copyMakeBorder(src, *pads, cv2.BORDER_CONSTANT, value=0.0),
+                         dtype=np.float32)
+    image[o_v0:o_v1, o_u0:o_u1] += _blurred(np.ascontiguousarray(src), sigma_px)[r:-r, r:-r]

@@ -17,6 +17,7 @@ import numpy.typing as npt
 from rotcal.drivers.virtual.bodies import Body, Cylinder, Lighting, Material
 
 Vec = npt.NDArray[np.float64]
+_TABLE_RIM_SAMPLES = 96  # the table is far out of focus: a coarse outline is plenty
 
 
 def rotation(axis: Vec, angle_rad: float) -> npt.NDArray[np.float64]:
@@ -100,6 +101,7 @@ class World:
             radius_mm=self.table.radius_mm, height_mm=self.table.thickness_mm,
             reference=place.vector([1.0, 0.0, 0.0]),
             material=Material(self.table.albedo, 0.0, None),
+            rim_samples=_TABLE_RIM_SAMPLES,
         )
         out: list[Body] = [table]
         for i, art in enumerate(self.artifacts):

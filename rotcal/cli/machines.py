@@ -60,7 +60,13 @@ class MachineChoice:
     def limits(self, program: Path | None = None) -> dict[str, AxisLimits]:
         """Travel limits for the checker, without building (or connecting to) a machine."""
         if self.config is not None:
-            return _config_limits(self.config)
+            from rotcal.drivers.config import ConfigError, checker_limits, load_machine_config
+
+            scene = self._scene(program) if self.scene_path(program) else None
+            try:
+                return checker_limits(load_machine_config(self.config), scene)
+            except ConfigError as exc:
+                raise UsageError(str(exc)) from None
         cmm = self._scene(program).spec.cmm
         ranges = (cmm.x_range, cmm.y_range, cmm.z_range)
         return {a: AxisLimits(*r) for a, r in zip(AXIS_NAMES, ranges, strict=True)}
@@ -68,7 +74,7 @@ class MachineChoice:
     def build(self, program: Path) -> tuple[Machine, dict[str, Any]]:
         """The machine, and what the run record's provenance says of it."""
         if self.config is not None:
-            return _config_machine(self.config, self.scene_path(program), self.decimation)
+            return self._configured(program)
         from rotcal.drivers.virtual import VirtualMachine
 
         scene = self._scene(program)
@@ -79,10 +85,17 @@ class MachineChoice:
         return machine, provenance
 
 
-def _config_limits(config: Path) -> dict[str, AxisLimits]:
-    raise UsageError(f"--machine {config}: machine configurations are not wired in yet")
+    def _configured(self, program: Path) -> tuple[Machine, dict[str, Any]]:
+        from rotcal.drivers.config import ConfigError, build_machine, load_machine_config
 
-
-def _config_machine(config: Path, scene: Path | None,
-                    decimation: int) -> tuple[Machine, dict[str, Any]]:
-    raise UsageError(f"--machine {config}: machine configurations are not wired in yet")
+        assert self.config is not None
+        scene = self._scene(program) if self.scene_path(program) else None
+        try:
+            machine = build_machine(load_machine_config(self.config), scene=scene,
+                                    decimation=self.decimation if self.decimation > 1 else None)
+        except ConfigError as exc:
+            raise UsageError(str(exc)) from None
+        provenance = {"machine": machine.describe(), "machine_config": str(self.config),
+                      "scene": machine.scene.to_provenance(), "seed": machine.scene.spec.seed,
+                      "scene_file": str(self.scene_path(program) or "<from the configuration>")}
+        return machine, provenance

@@ -118,7 +118,12 @@ def run_program(args: argparse.Namespace) -> int:
     store = SqliteStore(default_store_path(args.store))
     record.provenance["store"] = str(store.path)
     interpreter = Interpreter(program, machine, record, rotcal.vision, progress, store)
-    outcome = interpreter.run()
+    try:
+        outcome = interpreter.run()
+    finally:
+        close = getattr(machine, "close", None)
+        if callable(close):
+            close()
     if progress is not None:
         progress.done()
     _summary(outcome, out, sys.stdout)

@@ -4,9 +4,10 @@ How (docs/vision.md, "Edges"); the code works on "lines" of the image across the
 for a vertical edge, columns for a horizontal one, by transposing):
 1. Find: lines are averaged in bands of `BAND_LINES`, a step detector (mean of the next
    `STEP_PX` pixels minus the previous `STEP_PX`) marks each band's strongest step of the
-   asked polarity, and a line through the band positions is chosen by exhaustive two-point
-   consensus. Too weak a step in every band is "no edge"; a second step about as strong,
-   in most bands, is "two competing edges".
+   asked polarity, and a line through the band positions is chosen by two-point consensus
+   (pairs of up to `CONSENSUS_POINTS` positions propose, all vote). Too weak a step in
+   every band is "no edge"; a second step at least half as strong, in most bands, is "two
+   competing edges".
 2. Locate, per line, by the area (first moment) method: within a window of ±w pixels about
    the predicted edge, with the dark and bright levels L, H taken just outside it,
    e = (H·(b + ½) − L·(a − ½) − Σ I) / (H − L)                                         (E1)
@@ -157,11 +158,13 @@ def _find(patch: npt.NDArray[Any], polarity: Polarity | None, threshold: float) 
     if total <= 0:
         wanted = "" if polarity is None else f" {polarity}"
         raise NoEdgeError(
-            f"no{wanted} edge in view: no step reaches the minimum contrast "
+            f"no{wanted} edge in view: no step reaches half the minimum contrast "
             f"({threshold:.4g} grey levels)"
         )
     line = _consensus_line(centres[ok], where[ok].astype(np.float64) - 0.5, 2.0)
     on_line = ok & (np.abs(line.at(centres) - (where - 0.5)) <= 2.0)
+    if not np.any(on_line):
+        raise NoEdgeError("no edge in view: the steps found do not line up")
     rival_response = np.abs(response) if polarity is None else sign * response
     rival = _competitor(rival_response, where)[on_line]
     strong_rival = rival >= np.maximum(COMPETING_RATIO * strength[on_line], threshold)
@@ -206,8 +209,8 @@ def _locate(
     diffs = np.diff(window, axis=1) / safe[:, None]
     mids = a[:, None] + 0.5 + np.arange(2 * w)[None, :]
     spread = np.sum(diffs * (mids - edge[:, None]) ** 2, axis=1)
-    keep = inside
-    return _Located(along[rows][keep], edge[keep], step[keep], spread[keep], rough[keep])
+    k = inside
+    return _Located(along[rows][k], edge[k], step[k], spread[k], rough[k])
 
 
 def _robust_line(along: FloatArray, across: FloatArray, start: _Line) -> tuple[_Line, Any]:

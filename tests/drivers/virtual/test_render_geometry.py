@@ -178,3 +178,22 @@ def test_a_positive_turn_is_counter_clockwise_from_above() -> None:
     place = truth.world.placement(truth.table_deg)
     moved = place.point([10.0, 0.0, 0.0]) - PAPER_ORIGIN  # table +x ...
     assert np.allclose(moved, [0.0, 10.0, 0.0], atol=1e-9)  # ... goes to machine +Y
+
+
+def test_the_nearer_artifact_hides_the_farther() -> None:
+    """A dull block in front of a bright one: past the front block's edge the camera sees
+    the back block, in front of it only the front block (never both added)."""
+    objects = ('[[objects]]\nname = "front"\nsize = [10.0, 10.0, 30.0]\n'
+               'position = [-30.0, 0.0]\nalbedo = 0.5\ntexture_rms = 0.0\n'
+               '[[objects]]\nname = "back"\nsize = [10.0, 40.0, 30.0]\n'
+               'position = [10.0, 3.0]\ntexture_rms = 0.0\n')
+    vm = machine(scene_text(objects))
+    vm.axes.move_to({"X": float(PAPER_ORIGIN[0] - 35.0), "Y": float(PAPER_ORIGIN[1] + 5.0),
+                     "Z": float(PAPER_ORIGIN[2] + 15.0)})
+    pixels = vm.camera.capture().pixels.astype(np.float64)
+    full = 4095.0
+    face = 0.1 + 0.7  # diffuse + coaxial, square to the camera
+    back_seen = pixels[150:230, :100].mean()  # u small: y beyond the front block's edge
+    front_seen = pixels[150:230, -100:].mean()
+    assert abs(back_seen - full * face) < 2.0
+    assert abs(front_seen - full * 0.5 * face) < 2.0
