@@ -12,6 +12,7 @@ import statistics
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from rotcal import fits
 from rotcal import types as t
 from rotcal.geometry import machine_to_table
 from rotcal.units import ANGLE, DIMENSIONLESS, LENGTH, PIXEL, Dimension, Quantity, power_dimension
@@ -300,6 +301,120 @@ def _to_table(args: Sequence[Value]) -> Value:
                   LENGTH)
 
 
+def _fit_list_item(ty: t.Type, what: str) -> t.Type:
+    """The item type of a list given to a fit; a certain non-list is a SignatureError."""
+    if isinstance(ty, t.Unknown):
+        return t.UNKNOWN
+    if not isinstance(ty, t.ListT):
+        raise SignatureError(f"{what} must be a list, not {ty.describe()}")
+    return ty.item
+
+
+def _fit_line_rule(args: Sequence[t.Type]) -> t.Type:
+    dims: list[Dimension | None] = []
+    for ty, what in zip(args, ("the xs of fit_line(xs, ys)", "the ys of fit_line(xs, ys)"),
+                        strict=True):
+        item = _fit_list_item(ty, what)
+        if isinstance(item, t.Unknown):
+            dims.append(None)
+            continue
+        if not isinstance(item, t.QuantityT):
+            raise SignatureError(f"{what} must be numbers or quantities, not "
+                                 f"{item.describe()}")
+        dims.append(item.dim)
+    return t.line_fit(dims[0], dims[1])
+
+
+def _line_values(value: Value, which: str) -> tuple[list[float], Dimension]:
+    what = f"the {which} of fit_line(xs, ys)"
+    items = sequence(value, what)
+    qs = [quantity(v, f"each of {what}") for v in items]
+    if not qs:
+        raise EvalError(f"{what} is an empty list")
+    if len({q.dim for q in qs}) > 1:
+        raise EvalError(f"{what} must share one unit")
+    return [q.value for q in qs], qs[0].dim
+
+
+def _fit_line(args: Sequence[Value]) -> Value:
+    xs, x_dim = _line_values(args[0], "xs")
+    ys, y_dim = _line_values(args[1], "ys")
+    try:
+        fit = fits.fit_line(xs, ys)
+    except fits.FitError as exc:
+        raise EvalError(f"fit_line(): {exc}") from None
+    slope_dim = y_dim / x_dim
+    return Record("line fit", {
+        "slope": Quantity(fit.slope, slope_dim), "intercept": Quantity(fit.intercept, y_dim),
+        "residual": Quantity(fit.residual_rms, y_dim),
+        "u_slope": Quantity(fit.u_slope, slope_dim),
+        "u_intercept": Quantity(fit.u_intercept, y_dim), "points": Quantity(float(fit.n)),
+    })
+
+
+def _points_rule(name: str, result: t.RecordT) -> TypeRule:
+    def rule(args: Sequence[t.Type]) -> t.Type:
+        item = _fit_list_item(args[0], f"the points of {name}()")
+        if not isinstance(item, t.VectorT | t.Unknown) or (
+                isinstance(item, t.VectorT) and item.dim not in (None, LENGTH)):
+            raise SignatureError(f"{name}() takes a list of points in mm, not a list of "
+                                 f"{item.describe().removeprefix('a ').removeprefix('an ')}s")
+        for extra in args[1:]:
+            if _expect_quantity(extra, f"the height of {name}(points, z)") not in (None,
+                                                                                    LENGTH):
+                raise SignatureError(f"the height of {name}(points, z) is a length, not "
+                                     f"{extra.describe()}")
+        return result
+
+    return rule
+
+
+def _points(value: Value, name: str) -> list[tuple[float, ...]]:
+    items = sequence(value, f"the points of {name}()")
+    out: list[tuple[float, ...]] = []
+    for v in items:
+        if not isinstance(v, Vector) or v.dim != LENGTH or len(v.values) != 3:
+            raise EvalError(f"{name}() takes a list of points in mm, not {kind_of(v)}")
+        out.append(v.values)
+    return out
+
+
+def _fit_circle(args: Sequence[Value]) -> Value:
+    points = _points(args[0], "fit_circle")
+    try:
+        fit = fits.fit_circle([p[0] for p in points], [p[1] for p in points])
+    except fits.FitError as exc:
+        raise EvalError(f"fit_circle(): {exc}") from None
+    z_mm = math.fsum(p[2] for p in points) / len(points)
+    return Record("circle fit", {
+        "centre": Vector((*fit.centre, z_mm), LENGTH), "radius": Quantity(fit.radius, LENGTH),
+        "residual": Quantity(fit.residual_rms, LENGTH),
+        "max_residual": Quantity(fit.max_residual, LENGTH),
+        "u_centre": Vector((*fit.u_centre, 0.0), LENGTH),
+        "u_radius": Quantity(fit.u_radius, LENGTH), "points": Quantity(float(fit.n)),
+    })
+
+
+def _fit_axis(args: Sequence[Value]) -> Value:
+    points = _points(args[0], "fit_axis")
+    try:
+        fit = fits.fit_axis(points)
+        origin = fit.origin
+        if len(args) > 1:
+            z = quantity(args[1], "the height of fit_axis(points, z)")
+            if z.dim != LENGTH:
+                raise EvalError(f"the height of fit_axis(points, z) is a length, not {z}")
+            origin = fit.point_at_z(z.value)
+    except fits.FitError as exc:
+        raise EvalError(f"fit_axis(): {exc}") from None
+    tilt_rad = math.acos(max(-1.0, min(1.0, fit.direction[2])))
+    return Record("axis fit", {
+        "origin": Vector(origin, LENGTH), "direction": Vector(fit.direction),
+        "tilt": Quantity(tilt_rad, ANGLE), "residual": Quantity(fit.residual_rms, LENGTH),
+        "max_residual": Quantity(fit.max_residual, LENGTH), "points": Quantity(float(fit.n)),
+    })
+
+
 @dataclass(frozen=True)
 class RuntimeFunction:
     """A function the interpreter provides at run time (it reads the machine's context,
@@ -358,4 +473,9 @@ BUILTINS: dict[str, Builtin] = _register(
     Builtin("norm", 1, 1, "norm(vector)", _norm_rule, _norm),
     Builtin("region", 4, 4, "region(u0, v0, u1, v1)", _region_rule, _region),
     Builtin("to_table", 3, 3, "to_table(point, axis, angle)", _to_table_rule, _to_table),
+    Builtin("fit_line", 2, 2, "fit_line(xs, ys)", _fit_line_rule, _fit_line),
+    Builtin("fit_circle", 1, 1, "fit_circle(points)", _points_rule("fit_circle", t.CIRCLE_FIT),
+            _fit_circle),
+    Builtin("fit_axis", 1, 2, "fit_axis(points) or fit_axis(points, z)",
+            _points_rule("fit_axis", t.AXIS_FIT), _fit_axis),
 )

@@ -116,6 +116,44 @@ CALIBRATION = RecordT(
 )
 
 
+def line_fit(x_dim: Dimension | None, y_dim: Dimension | None) -> RecordT:
+    """The result of `fit_line(xs, ys)`: y = intercept + slope·x, units following xs, ys."""
+    slope = QuantityT(None if x_dim is None or y_dim is None else y_dim / x_dim)
+    along_y = QuantityT(y_dim)
+    return RecordT(
+        "line fit",
+        (("slope", slope), ("intercept", along_y), ("residual", along_y),
+         ("u_slope", slope), ("u_intercept", along_y), ("points", NUMBER)),
+    )
+
+
+CIRCLE_FIT = RecordT(
+    "circle fit",
+    (
+        ("centre", VectorT(LENGTH)),
+        ("radius", LENGTH_T),
+        ("residual", LENGTH_T),
+        ("max_residual", LENGTH_T),
+        ("u_centre", VectorT(LENGTH)),
+        ("u_radius", LENGTH_T),
+        ("points", NUMBER),
+    ),
+)
+
+
+AXIS_FIT = RecordT(
+    "axis fit",
+    (
+        ("origin", VectorT(LENGTH)),
+        ("direction", VectorT(DIMENSIONLESS)),
+        ("tilt", ANGLE_T),
+        ("residual", LENGTH_T),
+        ("max_residual", LENGTH_T),
+        ("points", NUMBER),
+    ),
+)
+
+
 def join(a: Type, b: Type) -> Type:
     """What is known of a value that is `a` on one path and `b` on another."""
     if a == b:

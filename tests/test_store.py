@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from rotcal.store import StoreError, SqliteStore, default_store_path
+from rotcal.store import SqliteStore, StoreError, default_store_path
 from tests.helpers import run_text
 
 CAL = {"origin_mm": [204.8, 278.5, -10.3], "direction": [0.0, 0.0, 1.0],
@@ -29,7 +29,7 @@ def test_missing_store_and_unknown_entries_are_clear_errors(tmp_path: Path) -> N
         SqliteStore(tmp_path / "none.sqlite").latest()
     store = SqliteStore(tmp_path / "cal.sqlite")
     store.save("a", "r", CAL, {})
-    with pytest.raises(StoreError, match="no calibration from program 'b'"):
+    with pytest.raises(StoreError, match=r"no calibration from program .b."):
         store.latest("b")
     with pytest.raises(StoreError, match="no calibration number 99"):
         store.get(99)
@@ -38,7 +38,7 @@ def test_missing_store_and_unknown_entries_are_clear_errors(tmp_path: Path) -> N
 def test_corrupted_store_is_a_clear_error(tmp_path: Path) -> None:
     path = tmp_path / "cal.sqlite"
     path.write_bytes(b"this is not a database" * 100)
-    with pytest.raises(StoreError, match="cannot be used|damaged"):
+    with pytest.raises(StoreError, match=r"cannot be used|damaged"):
         SqliteStore(path).latest()
 
 
@@ -50,7 +50,7 @@ def test_concurrent_saves_all_land(tmp_path: Path) -> None:
     def save(i: int) -> None:
         try:
             SqliteStore(path).save(f"p{i}", "r", CAL, {})
-        except Exception as exc:  # noqa: BLE001 - collected and asserted below
+        except Exception as exc:
             errors.append(exc)
 
     threads = [threading.Thread(target=save, args=(i,)) for i in range(8)]

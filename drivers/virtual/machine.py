@@ -58,7 +58,6 @@ class VirtualMachine:
         self._camera = VirtualCamera(s.camera, self._optics, s.errors, self._world,
                                      self._world.lighting, self._axes, self._table,
                                      self._clock, s.seed)
-        self._stops = 0
 
     @property
     def axes(self) -> VirtualAxes:
@@ -74,7 +73,6 @@ class VirtualMachine:
 
     def stop(self) -> None:
         """Moves finish at once in simulation, so there is nothing in flight to stop."""
-        self._stops += 1
 
     def clock_s(self) -> float:
         return self._clock.now_s()

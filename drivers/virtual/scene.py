@@ -10,9 +10,10 @@ from __future__ import annotations
 import hashlib
 import math
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, NoReturn
 
 import numpy as np
 from pydantic import Field, ValidationError, field_validator
@@ -30,6 +31,9 @@ Positive = Annotated[float, Field(gt=0.0)]
 
 class SceneError(Exception):
     """A scene file that cannot be used; the message names the file and the key."""
+
+
+Fail = Callable[[str, str], NoReturn]  # raises SceneError for (key, message)
 
 
 class AxisSpec(Spec):
@@ -177,7 +181,7 @@ def _first_error(exc: ValidationError, prefix: tuple[int | str, ...]) -> tuple[s
     return _key(loc), msg
 
 
-def _parse_objects(raw: tuple[dict[str, Any], ...], fail: Any) -> tuple[ArtifactSpec, ...]:
+def _parse_objects(raw: tuple[dict[str, Any], ...], fail: Fail) -> tuple[ArtifactSpec, ...]:
     objects: list[ArtifactSpec] = []
     for i, entry in enumerate(raw):
         if not isinstance(entry, dict):
@@ -193,7 +197,7 @@ def _parse_objects(raw: tuple[dict[str, Any], ...], fail: Any) -> tuple[Artifact
     return tuple(objects)
 
 
-def _check_layout(spec: SceneSpec, objects: tuple[ArtifactSpec, ...], fail: Any) -> None:
+def _check_layout(spec: SceneSpec, objects: tuple[ArtifactSpec, ...], fail: Fail) -> None:
     names: dict[str, int] = {}
     feet = [o.footprint_mm() for o in objects]
     for i, o in enumerate(objects):
@@ -214,7 +218,7 @@ def _check_layout(spec: SceneSpec, objects: tuple[ArtifactSpec, ...], fail: Any)
 def parse_scene(text: str, source: str = "<scene>") -> Scene:
     """Check a scene given as TOML text; `source` names it in messages."""
 
-    def fail(key: str, message: str) -> None:
+    def fail(key: str, message: str) -> NoReturn:
         raise SceneError(f"{source}: key '{key}': {message}")
 
     try:
@@ -225,7 +229,6 @@ def parse_scene(text: str, source: str = "<scene>") -> Scene:
         spec = SceneSpec.model_validate(_tuples(raw))
     except ValidationError as exc:
         fail(*_first_error(exc, ()))
-        raise AssertionError("unreachable") from exc
     objects = _parse_objects(spec.objects, fail)
     _check_layout(spec, objects, fail)
     return Scene(spec=spec, objects=objects, source=source, text=text)

@@ -1,0 +1,199 @@
+"""Edge figures: each saved capture an edge was measured on, whole and zoomed on the edge,
+with the fitted line and the points used drawn over the pixels.
+
+The record keeps the edge's line (offset, angle) but not its points, so the edge is measured
+again on the saved image; if that disagrees with the record (the program measured inside a
+region), the recorded line is drawn alone and the figure says so.
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from rotcal.report.markup import as_float, esc, num
+from rotcal.report.run_data import EdgeShot, RunData, as_dict
+from rotcal.vision import EdgeMeasurement, VisionError, measure_edge, read_grey
+
+OVERVIEW_WIDTH_PX = 360  # the whole image, shrunk to this width
+ZOOM_PX = 40  # side of the zoomed crop, in image pixels
+ZOOM_SHOWN_PX = 360  # its shown size
+AGREE_PX = 0.05  # a re-measurement this close to the recorded offset is the same edge
+
+
+@dataclass(frozen=True)
+class EdgeLine:
+    """A line in the conventions' form, for an image of `width` × `height` px."""
+
+    orientation: str
+    offset_px: float
+    angle_deg: float
+    width: int
+    height: int
+
+    def at(self, along: float) -> float:
+        """The line's u at row `along` (vertical edge) or its v at column `along`."""
+        uc, vc = (self.width - 1) / 2.0, (self.height - 1) / 2.0
+        slope = math.tan(math.radians(self.angle_deg))
+        if self.orientation == "vertical":
+            return uc + self.offset_px + slope * (along - vc)
+        return vc + self.offset_px + slope * (along - uc)
+
+    def centre_point(self) -> tuple[float, float]:
+        """Where the line crosses the centre row (vertical) or column (horizontal), (u, v)."""
+        uc, vc = (self.width - 1) / 2.0, (self.height - 1) / 2.0
+        if self.orientation == "vertical":
+            return self.at(vc), vc
+        return uc, self.at(uc)
+
+    def segment(self, u0: float, v0: float, u1: float, v1: float) -> tuple[float, ...]:
+        """End points (ua, va, ub, vb) of the line across the box [u0, u1] × [v0, v1]."""
+        if self.orientation == "vertical":
+            return self.at(v0), v0, self.at(v1), v1
+        return u0, self.at(u0), u1, self.at(u1)
+
+
+def png_data_uri(pixels: npt.NDArray[np.uint8]) -> str:
+    ok, encoded = cv2.imencode(".png", pixels, [cv2.IMWRITE_PNG_COMPRESSION, 6])
+    if not ok:
+        raise VisionError("cannot encode an image as PNG")
+    return "data:image/png;base64," + base64.b64encode(encoded.tobytes()).decode("ascii")
+
+
+def to_8bit(image: npt.NDArray[Any], full_scale: float) -> npt.NDArray[np.uint8]:
+    """Grey levels mapped linearly from 0…full scale to 0…255 (no stretch: what the camera
+    saw)."""
+    scaled = np.asarray(image, dtype=np.float32) * (255.0 / full_scale)
+    return np.clip(np.rint(scaled), 0, 255).astype(np.uint8)
+
+
+def _line_svg(line: EdgeLine, box: tuple[float, float, float, float], css: str) -> str:
+    ua, va, ub, vb = line.segment(*box)
+    return (f"<line x1=\"{ua:.3f}\" y1=\"{va:.3f}\" x2=\"{ub:.3f}\" y2=\"{vb:.3f}\" "
+            f"class=\"{css}\" vector-effect=\"non-scaling-stroke\"/>")
+
+
+def _overlaid(uri: str, view: tuple[float, float, float, float], shown_w: int, shown_h: int,
+              svg_body: str, alt: str, css: str) -> str:
+    """An <img> with an SVG drawn over it in image-pixel coordinates; `view` is (x, y, w, h)
+    of the image in those coordinates (pixel centres on integers, so edges at ±0.5)."""
+    x, y, w, h = view
+    return (f"<div class=\"overlay {css}\" style=\"width:{shown_w}px;height:{shown_h}px\">"
+            f"<img src=\"{uri}\" width=\"{shown_w}\" height=\"{shown_h}\" alt=\"{esc(alt)}\">"
+            f"<svg viewBox=\"{x:.2f} {y:.2f} {w:.2f} {h:.2f}\" preserveAspectRatio=\"none\" "
+            f"width=\"{shown_w}\" height=\"{shown_h}\">{svg_body}</svg></div>")
+
+
+def _remeasure(image: npt.NDArray[Any], event: dict[str, Any], recorded: EdgeLine,
+               full_scale: float) -> tuple[EdgeMeasurement | None, str]:
+    polarity = event.get("polarity") if event.get("polarity") in ("rising", "falling") else None
+    try:
+        found = measure_edge(image, recorded.orientation,  # type: ignore[arg-type]
+                             polarity=polarity, full_scale_level=full_scale)
+    except VisionError as exc:
+        return None, f"measuring the saved image again found no edge ({esc(exc)})"
+    if abs(found.offset_px - recorded.offset_px) > AGREE_PX:
+        return None, ("measuring the whole saved image again finds an edge at "
+                      f"{num(found.offset_px, 'px')}, not the recorded one (the program "
+                      "measured inside a region); the recorded line is drawn, without points")
+    return found, (f"measured again on the saved image: offset {num(found.offset_px, 'px')}, "
+                   f"{found.points_used} points, drawn green")
+
+
+def edge_figure(run: RunData, shot: EdgeShot, index: int) -> str:
+    """One edge: whole image, zoom on the edge at the centre row/column, the numbers."""
+    e = shot.event
+    facts = _facts(shot)
+    caption_head = f"<b>Edge {index}</b> (line {esc(e.get('line', '?'))}): "
+    offset, angle = as_float(e.get("offset_px")), as_float(e.get("angle_deg"))
+    orientation = str(e.get("orientation", "vertical"))
+    if shot.image is None:
+        note = "measured on a focus or seek frame that was not saved; no picture."
+        return (f"<figure class=\"edge\"><div class=\"noimage\">no saved image</div>"
+                f"<figcaption>{caption_head}{facts}<br>{note}</figcaption></figure>")
+    try:
+        image = read_grey(run.run_dir / shot.image)
+    except VisionError as exc:
+        return (f"<figure class=\"edge\"><div class=\"noimage\">image missing</div>"
+                f"<figcaption>{caption_head}{facts}<br>{esc(exc)}</figcaption></figure>")
+    height, width = image.shape[:2]
+    full_scale = 2.0 ** run.bit_depth - 1
+    if offset is None or angle is None or orientation not in ("vertical", "horizontal"):
+        recorded = None
+        found, note = None, "the record holds no line for this edge"
+    else:
+        recorded = EdgeLine(orientation, offset, angle, width, height)
+        found, note = _remeasure(image, e, recorded, full_scale)
+    grey = to_8bit(image, full_scale)
+
+    shown_w = OVERVIEW_WIDTH_PX
+    shown_h = max(1, round(height * shown_w / width))
+    small = cv2.resize(grey, (shown_w, shown_h), interpolation=cv2.INTER_AREA)
+    whole_box = (-0.5, -0.5, width - 0.5, height - 0.5)
+    body = ""
+    u_c, v_c = (width - 1) / 2.0, (height - 1) / 2.0
+    if recorded is not None:
+        u_c, v_c = recorded.centre_point()
+        body += _line_svg(recorded, whole_box, "fit")
+    half = ZOOM_PX / 2
+    zu0 = min(max(round(u_c - half), 0), max(width - ZOOM_PX, 0))
+    zv0 = min(max(round(v_c - half), 0), max(height - ZOOM_PX, 0))
+    zw, zh = min(ZOOM_PX, width), min(ZOOM_PX, height)
+    body += (f"<rect x=\"{zu0 - 0.5}\" y=\"{zv0 - 0.5}\" width=\"{zw}\" height=\"{zh}\" "
+             "class=\"zoombox\" vector-effect=\"non-scaling-stroke\"/>")
+    cross = (f"<path d=\"M{(width - 1) / 2 - 12:.1f} {(height - 1) / 2:.1f}h24M"
+             f"{(width - 1) / 2:.1f} {(height - 1) / 2 - 12:.1f}v24\" class=\"centre\" "
+             "vector-effect=\"non-scaling-stroke\"/>")
+    overview = _overlaid(png_data_uri(small), (whole_box[0], whole_box[1], width, height),
+                         shown_w, shown_h, body + cross, f"{shot.image}, whole", "whole")
+
+    crop = grey[zv0:zv0 + zh, zu0:zu0 + zw]
+    zoom_box = (zu0 - 0.5, zv0 - 0.5, zu0 + zw - 0.5, zv0 + zh - 0.5)
+    zbody = ""
+    if found is not None:
+        for u, v in found.points:
+            if zoom_box[0] <= u <= zoom_box[2] and zoom_box[1] <= v <= zoom_box[3]:
+                zbody += f"<circle cx=\"{u:.3f}\" cy=\"{v:.3f}\" r=\"0.28\" class=\"pt\"/>"
+    if recorded is not None:
+        zbody += _line_svg(recorded, zoom_box, "fit")
+    zoom_h = max(1, round(ZOOM_SHOWN_PX * zh / zw))
+    zoom = _overlaid(png_data_uri(np.ascontiguousarray(crop)),
+                     (zoom_box[0], zoom_box[1], zw, zh), ZOOM_SHOWN_PX, zoom_h, zbody,
+                     f"{shot.image}, {zw} × {zh} px around the edge", "zoom pixelated")
+    where = (f"zoom: columns {zu0}–{zu0 + zw - 1}, rows {zv0}–{zv0 + zh - 1} of "
+             f"{width} × {height} px; grey levels linear, 0 to {full_scale:.0f}")
+    return (f"<figure class=\"edge\"><div class=\"pair\">{overview}{zoom}</div>"
+            f"<figcaption>{caption_head}{facts}<br>Red: the fitted line; blue cross: the image "
+            f"centre; box: the zoom. {note}. <span class=\"muted\">{esc(shot.image)}; "
+            f"{esc(where)}.</span></figcaption></figure>")
+
+
+def _facts(shot: EdgeShot) -> str:
+    e = shot.event
+    items = [f"{esc(e.get('orientation', '?'))}, {esc(e.get('polarity', '?'))}",
+             f"offset {num(e.get('offset_px'), 'px')}", f"angle {num(e.get('angle_deg'), 'deg')}"]
+    contrast = as_float(e.get("contrast"))
+    if contrast is not None:
+        items.append(f"contrast {num(100 * contrast, '%')} of full scale")
+    items.append(f"residual {num(e.get('residual_px'), 'px')} RMS")
+    items.append(f"{esc(e.get('points_used', '?'))} of {esc(e.get('points_found', '?'))} "
+                 "points used")
+    capture = shot.capture or {}
+    readings = as_dict(capture.get("readings_mm"))
+    if readings:
+        axes = ", ".join(f"{esc(k)} {num(v, 'mm')}" for k, v in readings.items())
+        table = as_float(capture.get("table_deg"))
+        items.append(f"camera at {axes}" + (f", table {num(table, 'deg')}"
+                                           if table is not None else ""))
+    return "; ".join(items)
+
+
+def edge_figures(run: RunData) -> list[str]:
+    return [edge_figure(run, shot, i) for i, shot in enumerate(run.edge_shots(), start=1)]
+

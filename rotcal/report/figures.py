@@ -1,0 +1,187 @@
+"""The plotted figures: focus curves, checks against their tolerances, the journal timeline."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rotcal.report.markup import as_float, esc, num, number_text, unit_text
+from rotcal.report.run_data import RunData, as_list
+from rotcal.report.svg import Frame, Scale, line, nice_ticks, padded, text, tick_text
+
+
+def figure(svg: str, caption: str) -> str:
+    return f"<figure>{svg}<figcaption>{caption}</figcaption></figure>"
+
+
+# ------------------------------------------------------------------ focus curves
+def focus_figure(event: dict[str, Any], index: int) -> str | None:
+    """The focus measure of each capture against the axis position, and the fitted peak."""
+    samples = [(as_float(s[0]), as_float(s[1])) for s in as_list(event.get("samples"))
+               if isinstance(s, list) and len(s) == 2]
+    points = [(x, m) for x, m in samples if x is not None and m is not None]
+    if not points:
+        return None
+    peak = max(m for _, m in points) or 1.0
+    best = as_float(event.get("best_mm"))
+    lower, upper = as_float(event.get("lower_mm")), as_float(event.get("upper_mm"))
+    xs = [x for x, _ in points] + [v for v in (best, lower, upper) if v is not None]
+    frame = Frame.make(460, 260, padded(min(xs), max(xs), 0.03), (0.0, 1.08))
+    axis = str(event.get("axis", "?"))
+    parts = [frame.axes(f"{axis} reading (mm)", "focus measure (relative to largest)")]
+    for bound in (lower, upper):
+        if bound is not None:
+            px = frame.x(bound)
+            parts.append(line(px, frame.y.px1, px, frame.y.px0, "range"))
+    if best is not None:
+        px = frame.x(best)
+        parts.append(line(px, frame.y.px1, px, frame.y.px0, "peak"))
+        parts.append(text(px + 4, frame.y.px1 + 12, f"peak {number_text(best, 'mm')} mm",
+                          size=11, css="peak-label"))
+    for x, m in points:
+        parts.append(f"<circle cx=\"{frame.x(x):.2f}\" cy=\"{frame.y(m / peak):.2f}\" r=\"3\" "
+                     f"class=\"sample\"><title>{esc(number_text(x, 'mm'))} mm: "
+                     f"{m:.4g}</title></circle>")
+    facts = [f"line {esc(event.get('line', '?'))}", f"along {esc(axis)}"]
+    if lower is not None and upper is not None:
+        facts.append(f"range {num(lower, 'mm')} to {num(upper, 'mm')}")
+    facts.append(f"{esc(event.get('captures', len(points)))} captures")
+    facts.append(f"peak model <code>{esc(event.get('model', '?'))}</code>")
+    if best is not None:
+        facts.append(f"fitted peak {num(best, 'mm')}")
+    reading = as_float(event.get("reading_mm"))
+    if reading is not None:
+        facts.append(f"axis stopped at {num(reading, 'mm')}")
+    caption = f"<b>Focus {index}</b>: " + "; ".join(facts) + "."
+    return figure(frame.svg("".join(parts), f"focus curve {index}"), caption)
+
+
+# ------------------------------------------------------------------ checks
+def _deviation_unit(unit: str, tolerance: float) -> tuple[str, float]:
+    """Deviations in mm read better in µm when the tolerance is below half a millimetre."""
+    if unit == "mm" and tolerance <= 0.5:
+        return "µm", 1000.0
+    return unit, 1.0
+
+
+def checks_figure(checks: list[dict[str, Any]]) -> str | None:
+    """Each check as a row: its tolerance zone, the nominal and the measured value."""
+    rows = []
+    for c in checks:
+        value, lower, upper = (as_float(c.get(k)) for k in ("value", "lower", "upper"))
+        if value is None or lower is None or upper is None:
+            continue
+        nominal = as_float(c.get("nominal"))
+        rows.append((c, value, lower, upper, (lower + upper) / 2 if nominal is None else nominal,
+                     nominal is None))
+    if not rows:
+        return None
+    width, row_h, left, right = 760, 58, 150, 150
+    height = row_h * len(rows) + 10
+    parts = []
+    for i, (c, value, lower, upper, ref, midpoint) in enumerate(rows):
+        unit = unit_text(c.get("unit"))
+        tolerance = max(upper - ref, ref - lower, 0.0)
+        dev_unit, factor = _deviation_unit(unit, tolerance)
+        dev = (value - ref) * factor
+        lo, hi = (lower - ref) * factor, (upper - ref) * factor
+        reach = max(abs(lo), abs(hi), abs(dev), 1e-12) * 1.25
+        x = Scale(-reach, reach, left, width - right)
+        top = 8 + i * row_h
+        mid = top + 18
+        passed = bool(c.get("passed"))
+        parts.append(f"<rect x=\"{x(lo):.2f}\" y=\"{mid - 9}\" width=\"{x(hi) - x(lo):.2f}\" "
+                     f"height=\"18\" class=\"zone\"/>")
+        parts.append(line(x.px0, mid, x.px1, mid, "baseline"))
+        parts.append(line(x(0.0), mid - 13, x(0.0), mid + 13, "nominal"))
+        verdict = "pass" if passed else "fail"
+        parts.append(f"<circle cx=\"{x(dev):.2f}\" cy=\"{mid}\" r=\"6\" class=\"dot {verdict}\">"
+                     f"<title>{esc(c.get('name', '?'))}: {esc(number_text(value, unit))} "
+                     f"{esc(unit)}</title></circle>")
+        ticks = nice_ticks(-reach, reach, 6)
+        for t in ticks:
+            parts.append(line(x(t), mid + 9, x(t), mid + 13, "tick"))
+            parts.append(text(x(t), mid + 25, tick_text(t, ticks), anchor="middle", size=10))
+        ref_word = "midpoint" if midpoint else "nominal"
+        parts.append(text(left - 10, mid + 4, str(c.get("name", "?")), anchor="end", size=13,
+                          css="check-name"))
+        parts.append(text(left - 10, mid + 18, f"{ref_word} {number_text(ref, unit)} {unit}",
+                          anchor="end", size=10, css="muted"))
+        sign = "+" if dev >= 0 else ""
+        parts.append(text(width - right + 10, mid + 4,
+                          f"{sign}{number_text(dev, dev_unit)} {dev_unit}", size=13,
+                          css=f"dev {verdict}"))
+        parts.append(text(width - right + 10, mid + 18,
+                          f"{'PASS' if passed else 'FAIL'}, ±{number_text(tolerance * factor, dev_unit)}"
+                          f" {dev_unit} zone", size=10, css="muted"))
+    svg = (f"<svg class=\"plot\" role=\"img\" viewBox=\"0 0 {width} {height}\" width=\"{width}\" "
+           f"height=\"{height}\"><title>checks against tolerance</title>{''.join(parts)}</svg>")
+    caption = ("Each check: the measured value's deviation from its nominal (or from the "
+               "midpoint of its limits) with the tolerance zone shaded; the scale of each row is "
+               "its own, in the unit written at its right.")
+    return figure(svg, caption)
+
+
+# ------------------------------------------------------------------ timeline
+_LANES: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("motion", ("move", "rotate", "home")),
+    ("capture", ("capture",)),
+    ("focus", ("focus",)),
+    ("edge", ("edge",)),
+    ("lock", ("lock", "unlock")),
+    ("call", ("call", "use_calibration")),
+    ("result", ("report", "check", "budget", "save_calibration")),
+    ("stop", ("abort", "internal_error", "end")),
+)
+
+
+def _event_title(event: dict[str, Any]) -> str:
+    t = as_float(event.get("t_s")) or 0.0
+    kind = event.get("event", "?")
+    where = f" line {event['line']}" if "line" in event else ""
+    extra = ""
+    if kind == "move" and isinstance(event.get("targets_mm"), dict):
+        extra = " " + ", ".join(f"{k} {number_text(v, 'mm') if isinstance(v, float) else v}"
+                                for k, v in event["targets_mm"].items())
+    elif kind in ("report", "check", "call") or kind == "budget":
+        extra = f" {event.get('name', event.get('procedure', ''))}"
+    elif kind == "capture":
+        extra = f" {event.get('image') or '(not saved)'}"
+    elif kind == "abort":
+        extra = f": {event.get('message', '')}"
+    return f"{number_text(t, 's')} s: {kind}{where}{extra}"
+
+
+def timeline_figure(run: RunData) -> str | None:
+    """The journal's events on wall-clock time, one lane per kind of event."""
+    events = [e for e in run.journal if as_float(e.get("t_s")) is not None]
+    if not events:
+        return None
+    t_end = max(as_float(e.get("t_s")) or 0.0 for e in events)
+    lane_h, width = 24, 900
+    height = lane_h * len(_LANES) + 60
+    frame = Frame.make(width, height, (0.0, max(t_end, 1e-3) * 1.02), (0.0, float(len(_LANES))),
+                       margin=(10, 16, 46, 80))
+    parts = [frame.axes("wall-clock time since the start (s)", None, y_ticks=False)]
+    lane_of = {name: i for i, (_, names) in enumerate(_LANES) for name in names}
+    for i, (label, _) in enumerate(_LANES):
+        y = frame.y(len(_LANES) - i - 0.5)
+        parts.append(text(frame.x.px0 - 8, y + 4, label, anchor="end", size=11))
+        parts.append(line(frame.x.px0, y, frame.x.px1, y, "lane"))
+    for e in events:
+        kind = str(e.get("event", ""))
+        if kind not in lane_of:
+            continue
+        i = lane_of[kind]
+        y = frame.y(len(_LANES) - i - 0.5)
+        x = frame.x(as_float(e.get("t_s")) or 0.0)
+        css = kind
+        if kind == "capture" and e.get("image"):
+            css = "capture saved"
+        elif kind == "check" and e.get("passed") is False:
+            css = "check failed"
+        parts.append(f"<rect x=\"{x - 1.5:.2f}\" y=\"{y - 8:.1f}\" width=\"3\" height=\"16\" "
+                     f"class=\"ev {esc(css)}\"><title>{esc(_event_title(e))}</title></rect>")
+    caption = (f"The journal: {len(events)} events over {number_text(t_end, 's')} s of wall-clock "
+               "time (hover a mark for its details). Saved captures are drawn dark, focus and "
+               "seek frames light; a failed check or an abort is red.")
+    return figure(frame.svg("".join(parts), "journal timeline"), caption)

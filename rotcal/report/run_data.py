@@ -1,0 +1,160 @@
+"""Reading a run record (result.json, journal.jsonl, images/) for the report.
+
+The record may be partial: a run aborted, killed mid-line, or written by an older rotcal.
+Everything here tolerates missing keys and wrong types; only an unreadable or non-object
+`result.json` is an error, since without it there is nothing to report on.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+class ReportError(Exception):
+    """The run record cannot be read; the message says which file and why."""
+
+
+@dataclass
+class EdgeShot:
+    """One edge measurement and the capture it was made on (if that image was saved)."""
+
+    event: dict[str, Any]
+    capture: dict[str, Any] | None
+    image: str | None  # relative path inside the run directory
+
+
+@dataclass
+class RunData:
+    run_dir: Path
+    result: dict[str, Any]
+    journal: list[dict[str, Any]]
+    bad_journal_lines: int = 0
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def provenance(self) -> dict[str, Any]:
+        return as_dict(self.result.get("provenance"))
+
+    @property
+    def status(self) -> str:
+        status = self.result.get("status")
+        return status if isinstance(status, str) else "unknown"
+
+    @property
+    def error(self) -> dict[str, Any] | None:
+        error = self.result.get("error")
+        if isinstance(error, dict):
+            return error
+        for event in reversed(self.journal):
+            if event.get("event") == "abort":
+                return event
+        return None
+
+    @property
+    def checks(self) -> list[dict[str, Any]]:
+        return [c for c in as_list(self.result.get("checks")) if isinstance(c, dict)]
+
+    @property
+    def bit_depth(self) -> int:
+        camera = as_dict(as_dict(self.provenance.get("machine")).get("camera"))
+        depth = camera.get("bit_depth")
+        return depth if isinstance(depth, int) and 1 <= depth <= 16 else 12
+
+    def events(self, *names: str) -> list[dict[str, Any]]:
+        return [e for e in self.journal if e.get("event") in names]
+
+    def edge_shots(self) -> list[EdgeShot]:
+        """Each `edge` event with the capture it was measured on.
+
+        An edge is measured on the latest frame before it. A `capture` statement journals
+        the saved image's name; a `seek` that finds its edge saves the frame after
+        journaling it (as `image: null`), so that image is recognised by its number: images
+        are numbered in the order they are saved. An `image` field on the edge event itself,
+        when a later rotcal writes one, wins.
+        """
+        shots: list[EdgeShot] = []
+        last_capture: dict[str, Any] | None = None
+        saved = 0
+        for event in self.journal:
+            kind = event.get("event")
+            if kind == "capture":
+                last_capture = event
+                number = _image_number(event.get("image"))
+                if number is not None:
+                    saved = number
+            elif kind == "edge":
+                image = event.get("image") if isinstance(event.get("image"), str) else None
+                if image is None and last_capture is not None:
+                    image = last_capture.get("image") if isinstance(
+                        last_capture.get("image"), str) else None
+                    if image is None and last_capture.get("line") == event.get("line"):
+                        saved += 1  # a seek's frame, saved when its edge was found
+                        image = f"images/capture_{saved:04d}.png"
+                shots.append(EdgeShot(event, last_capture, image))
+        return shots
+
+
+def _image_number(image: object) -> int | None:
+    if not isinstance(image, str):
+        return None
+    stem = Path(image).stem
+    digits = stem.rpartition("_")[2]
+    return int(digits) if digits.isdigit() else None
+
+
+def as_dict(value: object) -> dict[str, Any]:
+    return value if isinstance(value, dict) else {}
+
+
+def as_list(value: object) -> list[Any]:
+    return value if isinstance(value, list) else []
+
+
+def load_run(run_dir: Path) -> RunData:
+    """The record in `run_dir`. Raises ReportError when result.json is missing or corrupt."""
+    if not run_dir.is_dir():
+        raise ReportError(f"{run_dir} is not a directory (a run record is the --out "
+                          "directory of 'rotcal run')")
+    result_path = run_dir / "result.json"
+    try:
+        text = result_path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ReportError(f"{result_path} is missing: is {run_dir} a run record?") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ReportError(f"cannot read {result_path}: {exc}") from None
+    try:
+        result = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ReportError(f"{result_path} is not valid JSON (line {exc.lineno}, column "
+                          f"{exc.colno}: {exc.msg})") from None
+    if not isinstance(result, dict):
+        raise ReportError(f"{result_path} holds {type(result).__name__}, not a JSON object")
+    data = RunData(run_dir, result, [])
+    journal_path = run_dir / "journal.jsonl"
+    try:
+        lines = journal_path.read_text(encoding="utf-8", errors="replace").splitlines()
+    except FileNotFoundError:
+        data.notes.append("journal.jsonl is missing: no timeline, focus curves or edge images")
+        return data
+    except OSError as exc:
+        data.notes.append(f"journal.jsonl cannot be read ({exc})")
+        return data
+    for line in lines:
+        if not line.strip():
+            continue
+        try:
+            entry = json.loads(line)
+        except json.JSONDecodeError:
+            data.bad_journal_lines += 1
+            continue
+        if isinstance(entry, dict):
+            data.journal.append(entry)
+        else:
+            data.bad_journal_lines += 1
+    if data.bad_journal_lines:
+        data.notes.append(f"{data.bad_journal_lines} line(s) of journal.jsonl are not JSON "
+                          "objects and were left out")
+    return data
