@@ -14,8 +14,14 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+DEMO := runs/demo
 demo: $(STAMP)
-	$(BIN)/rotcal run programs/demo.mprog --out runs/demo
+	rm -rf $(DEMO)
+	$(BIN)/rotcal run programs/calibrate_axis.mprog --out $(DEMO)/calibrate_axis \
+		--store $(DEMO)/calibrations.sqlite
+	$(BIN)/rotcal run programs/verify_gauge_block.mprog --out $(DEMO)/verify_gauge_block \
+		--store $(DEMO)/calibrations.sqlite
+	@echo "reports: $(DEMO)/calibrate_axis/report.html $(DEMO)/verify_gauge_block/report.html"
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -1,0 +1,89 @@
+"""The run report: one self-contained HTML file beside a run record.
+
+`write_report(run_dir)` reads `result.json`, `journal.jsonl` and `images/` and writes
+`run_dir/report.html`: the outcome, values, checks, calibration, budgets, figures (edges on
+their images, focus curves, checks against tolerance, the journal's timeline) and the
+program, with every image embedded and nothing fetched. docs/report.md lists what it shows.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+from rotcal.report.edge_images import edge_figures
+from rotcal.report.figures import checks_figure, focus_figure, timeline_figure
+from rotcal.report.markup import esc, section
+from rotcal.report.page import document
+from rotcal.report.run_data import ReportError, RunData, load_run
+from rotcal.report.sections import (
+    budgets_section,
+    calibration_section,
+    checks_table,
+    header,
+    program_section,
+    status_of,
+    values_section,
+)
+
+__all__ = ["ReportError", "RunData", "build_report", "load_run", "write_report"]
+
+REPORT_NAME = "report.html"
+
+
+def build_report(run: RunData) -> str:
+    """The report's HTML for a loaded run record."""
+    body: list[tuple[str, str, str]] = []  # (anchor, navigation label, html)
+    body.append(("values", "Values", values_section(run)))
+    if run.checks:
+        plot = checks_figure(run.checks) or ""
+        body.append(("checks", "Checks", section("checks", "Checks",
+                                                  checks_table(run) + plot)))
+    calibration = calibration_section(run)
+    if calibration:
+        body.append(("calibration", "Calibration", calibration))
+    budgets = budgets_section(run)
+    if budgets:
+        body.append(("budgets", "Budgets", budgets))
+    edges = edge_figures(run)
+    if edges:
+        body.append(("edges", "Edges", section("edges", "Edges", "".join(edges))))
+    focus = [f for i, e in enumerate(run.events("focus"), start=1)
+             if (f := focus_figure(e, i)) is not None]
+    if focus:
+        body.append(("focus", "Focus", section(
+            "focus", "Focus curves", f"<div class=\"figures\">{''.join(focus)}</div>")))
+    timeline = timeline_figure(run)
+    if timeline:
+        body.append(("timeline", "Timeline", section("timeline", "Journal", timeline)))
+    program = program_section(run)
+    if program:
+        body.append(("program", "Program", program))
+    nav = [("run", "Run")] + [(anchor, label) for anchor, label, _ in body]
+    if run.error is not None:
+        nav.insert(0, ("error", "Error"))
+    _, headline, _ = status_of(run)
+    name = run.provenance.get("program") or run.run_dir.name
+    footer = (f"Report of the run record <code>{esc(run.run_dir)}</code>, written by "
+              "<code>rotcal report</code>; every number shows its full precision on hover.")
+    return document(f"{name}: {headline}", header(run), nav,
+                    "".join(html for _, _, html in body), footer)
+
+
+def write_report(run_dir: Path) -> Path:
+    """Write `run_dir/report.html` from the record in `run_dir`; return its path.
+
+    Raises ReportError when the record has no readable result.json.
+    """
+    html = build_report(load_run(run_dir))
+    path = run_dir / REPORT_NAME
+    fd, tmp = tempfile.mkstemp(dir=run_dir, prefix=f".{REPORT_NAME}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(html)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
