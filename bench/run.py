@@ -1,18 +1,22 @@
-"""Run every bench/bench_*.py and write bench/results.json and bench/results.md.
+"""Run bench/bench_*.py and write bench/results.json and bench/results.md.
 
-Each module defines `run() -> list[Section]`. Usage: `python -m bench.run [NAME ...]`.
+Each module defines `run() -> list[Section]`. Usage: `python -m bench.run [NAME ...]`: with
+names, only those benchmarks run and their figures replace theirs in the results files, the
+others' figures are kept (each module's entry says when it was measured).
 """
 
 from __future__ import annotations
 
 import importlib
 import json
+import os
 import platform
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
-from bench.common import Section
+from bench.common import Row, Section
 
 HERE = Path(__file__).resolve().parent
 
@@ -37,26 +41,41 @@ def to_markdown(sections: list[Section], meta: dict[str, str]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _load_previous() -> dict[str, Any]:
+    try:
+        data = json.loads((HERE / "results.json").read_text("utf-8"))
+        modules: dict[str, Any] = data["modules"]
+        return modules
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
+
+
 def main(argv: list[str]) -> int:
     names = argv or sorted(p.stem for p in HERE.glob("bench_*.py"))
-    sections: list[Section] = []
+    modules = _load_previous()
     for name in names:
         module = importlib.import_module(f"bench.{name}")
         t0 = time.perf_counter()
         got = module.run()
-        print(f"{name}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
-        sections.extend(got)
+        seconds = time.perf_counter() - t0
+        print(f"{name}: {seconds:.1f} s", file=sys.stderr)
+        modules[name] = {"measured": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                         "seconds": round(seconds, 1), "sections": [s.to_json() for s in got]}
     meta = {
-        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "machine": f"{platform.machine()}, {platform.python_implementation()} "
-                   f"{platform.python_version()}",
-        "benchmarks": ", ".join(names),
+                   f"{platform.python_version()}, {os.cpu_count()} cores",
+        "benchmarks": ", ".join(f"{n} ({m['measured']})" for n, m in sorted(modules.items())),
     }
     (HERE / "results.json").write_text(
-        json.dumps({"meta": meta, "sections": [s.to_json() for s in sections]}, indent=2) + "\n"
-    )
+        json.dumps({"meta": meta, "modules": modules}, indent=2, ensure_ascii=False) + "\n")
+    sections = [_section(s) for _, m in sorted(modules.items()) for s in m["sections"]]
     (HERE / "results.md").write_text(to_markdown(sections, meta))
     return 0
+
+
+def _section(data: Any) -> Section:
+    return Section(str(data["title"]), [Row(**r) for r in data["rows"]],
+                   list(data.get("notes", [])))
 
 
 if __name__ == "__main__":

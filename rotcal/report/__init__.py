@@ -12,7 +12,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from rotcal.report.edge_images import edge_figures
+from rotcal.report.edge_images import edge_figures, other_images
 from rotcal.report.figures import checks_figure, focus_figure, timeline_figure
 from rotcal.report.markup import esc, section
 from rotcal.report.page import document
@@ -46,9 +46,9 @@ def build_report(run: RunData) -> str:
     budgets = budgets_section(run)
     if budgets:
         body.append(("budgets", "Budgets", budgets))
-    edges = edge_figures(run)
+    edges = "".join(edge_figures(run)) + other_images(run)
     if edges:
-        body.append(("edges", "Edges", section("edges", "Edges", "".join(edges))))
+        body.append(("edges", "Images", section("edges", "Edges and images", edges)))
     focus = [f for i, e in enumerate(run.events("focus"), start=1)
              if (f := focus_figure(e, i)) is not None]
     if focus:
@@ -82,6 +82,7 @@ def write_report(run_dir: Path) -> Path:
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(html)
+        os.chmod(tmp, 0o644)  # mkstemp makes it private; a report is for reading
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

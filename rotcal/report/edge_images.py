@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from rotcal.report.markup import as_float, esc, num
+from rotcal.report.markup import as_float, definition_list, esc, num
 from rotcal.report.run_data import EdgeShot, RunData, as_dict
 from rotcal.vision import EdgeMeasurement, VisionError, measure_edge, read_grey
 
@@ -70,7 +70,7 @@ def to_8bit(image: npt.NDArray[Any], full_scale: float) -> npt.NDArray[np.uint8]
     """Grey levels mapped linearly from 0…full scale to 0…255 (no stretch: what the camera
     saw)."""
     scaled = np.asarray(image, dtype=np.float32) * (255.0 / full_scale)
-    return np.clip(np.rint(scaled), 0, 255).astype(np.uint8)
+    return np.asarray(np.clip(np.rint(scaled), 0, 255), dtype=np.uint8)
 
 
 def _line_svg(line: EdgeLine, box: tuple[float, float, float, float], css: str) -> str:
@@ -110,18 +110,19 @@ def edge_figure(run: RunData, shot: EdgeShot, index: int) -> str:
     """One edge: whole image, zoom on the edge at the centre row/column, the numbers."""
     e = shot.event
     facts = _facts(shot)
-    caption_head = f"<b>Edge {index}</b> (line {esc(e.get('line', '?'))}): "
+    caption_head = f"<b>Edge {index}</b>, line {esc(e.get('line', '?'))}. "
     offset, angle = as_float(e.get("offset_px")), as_float(e.get("angle_deg"))
     orientation = str(e.get("orientation", "vertical"))
     if shot.image is None:
-        note = "measured on a focus or seek frame that was not saved; no picture."
-        return (f"<figure class=\"edge\"><div class=\"noimage\">no saved image</div>"
-                f"<figcaption>{caption_head}{facts}<br>{note}</figcaption></figure>")
+        note = "Measured on a focus or seek frame that was not saved, so there is no picture."
+        return (f"<figure class=\"edge\"><div class=\"pair\"><div class=\"noimage\">no saved "
+                f"image</div>{facts}</div><figcaption>{caption_head}{note}</figcaption></figure>")
     try:
         image = read_grey(run.run_dir / shot.image)
     except VisionError as exc:
-        return (f"<figure class=\"edge\"><div class=\"noimage\">image missing</div>"
-                f"<figcaption>{caption_head}{facts}<br>{esc(exc)}</figcaption></figure>")
+        return (f"<figure class=\"edge\"><div class=\"pair\"><div class=\"noimage\">image "
+                f"missing</div>{facts}</div><figcaption>{caption_head}{esc(exc)}</figcaption>"
+                "</figure>")
     height, width = image.shape[:2]
     full_scale = 2.0 ** run.bit_depth - 1
     if offset is None or angle is None or orientation not in ("vertical", "horizontal"):
@@ -134,7 +135,8 @@ def edge_figure(run: RunData, shot: EdgeShot, index: int) -> str:
 
     shown_w = OVERVIEW_WIDTH_PX
     shown_h = max(1, round(height * shown_w / width))
-    small = cv2.resize(grey, (shown_w, shown_h), interpolation=cv2.INTER_AREA)
+    small = np.asarray(cv2.resize(grey, (shown_w, shown_h), interpolation=cv2.INTER_AREA),
+                       dtype=np.uint8)
     whole_box = (-0.5, -0.5, width - 0.5, height - 0.5)
     body = ""
     u_c, v_c = (width - 1) / 2.0, (height - 1) / 2.0
@@ -168,32 +170,71 @@ def edge_figure(run: RunData, shot: EdgeShot, index: int) -> str:
                      f"{shot.image}, {zw} × {zh} px around the edge", "zoom pixelated")
     where = (f"zoom: columns {zu0}–{zu0 + zw - 1}, rows {zv0}–{zv0 + zh - 1} of "
              f"{width} × {height} px; grey levels linear, 0 to {full_scale:.0f}")
-    return (f"<figure class=\"edge\"><div class=\"pair\">{overview}{zoom}</div>"
-            f"<figcaption>{caption_head}{facts}<br>Red: the fitted line; blue cross: the image "
-            f"centre; box: the zoom. {note}. <span class=\"muted\">{esc(shot.image)}; "
-            f"{esc(where)}.</span></figcaption></figure>")
+    return (f"<figure class=\"edge\"><div class=\"pair\">{overview}{zoom}{facts}</div>"
+            f"<figcaption>{caption_head}Left: the whole image; right: the yellow box enlarged. "
+            f"Red: the fitted line; blue cross: the image centre. {note[0].upper()}{note[1:]}. "
+            f"<span class=\"muted\">{esc(shot.image)}; {esc(where)}.</span></figcaption>"
+            "</figure>")
 
 
 def _facts(shot: EdgeShot) -> str:
+    """The recorded measurement and where the camera stood, as a definition list."""
     e = shot.event
-    items = [f"{esc(e.get('orientation', '?'))}, {esc(e.get('polarity', '?'))}",
-             f"offset {num(e.get('offset_px'), 'px')}", f"angle {num(e.get('angle_deg'), 'deg')}"]
+    items = [("edge", f"{esc(e.get('orientation', '?'))}, {esc(e.get('polarity', '?'))}"),
+             ("offset", num(e.get("offset_px"), "px")), ("angle", num(e.get("angle_deg"), "deg"))]
     contrast = as_float(e.get("contrast"))
     if contrast is not None:
-        items.append(f"contrast {num(100 * contrast, '%')} of full scale")
-    items.append(f"residual {num(e.get('residual_px'), 'px')} RMS")
-    items.append(f"{esc(e.get('points_used', '?'))} of {esc(e.get('points_found', '?'))} "
-                 "points used")
+        items.append(("contrast", f"{num(100 * contrast, '%')} of full scale"))
+    items.append(("residual", f"{num(e.get('residual_px'), 'px')} RMS"))
+    items.append(("points", f"{esc(e.get('points_used', '?'))} used of "
+                            f"{esc(e.get('points_found', '?'))} found"))
     capture = shot.capture or {}
-    readings = as_dict(capture.get("readings_mm"))
-    if readings:
-        axes = ", ".join(f"{esc(k)} {num(v, 'mm')}" for k, v in readings.items())
-        table = as_float(capture.get("table_deg"))
-        items.append(f"camera at {axes}" + (f", table {num(table, 'deg')}"
-                                           if table is not None else ""))
-    return "; ".join(items)
+    for axis, reading in as_dict(capture.get("readings_mm")).items():
+        items.append((f"camera {axis}", num(reading, "mm")))
+    if as_float(capture.get("table_deg")) is not None:
+        items.append(("table", num(capture.get("table_deg"), "deg")))
+    return definition_list(items)
 
 
 def edge_figures(run: RunData) -> list[str]:
     return [edge_figure(run, shot, i) for i, shot in enumerate(run.edge_shots(), start=1)]
 
+
+
+THUMB_WIDTH_PX = 240
+MAX_THUMBS = 48
+
+
+def other_images(run: RunData) -> str:
+    """Thumbnails of the saved captures no edge figure shows, with where each was taken."""
+    shown = {shot.image for shot in run.edge_shots()}
+    captures = {e.get("image"): e for e in run.events("capture") if e.get("image")}
+    folder = run.run_dir / "images"
+    files = sorted(f"images/{p.name}" for p in folder.glob("*.png")) if folder.is_dir() else []
+    rest = [f for f in files if f not in shown]
+    figures = []
+    full_scale = 2.0 ** run.bit_depth - 1
+    for name in rest[:MAX_THUMBS]:
+        try:
+            image = read_grey(run.run_dir / name)
+        except VisionError:
+            continue
+        height, width = image.shape[:2]
+        shown_h = max(1, round(height * THUMB_WIDTH_PX / width))
+        small = np.asarray(cv2.resize(to_8bit(image, full_scale), (THUMB_WIDTH_PX, shown_h),
+                                      interpolation=cv2.INTER_AREA), dtype=np.uint8)
+        capture = captures.get(name, {})
+        where = ", ".join(f"{esc(k)} {num(v, 'mm')}"
+                          for k, v in as_dict(capture.get("readings_mm")).items())
+        if as_float(capture.get("table_deg")) is not None:
+            where += f", table {num(capture.get('table_deg'), 'deg')}"
+        line = f"line {esc(capture['line'])}; " if "line" in capture else ""
+        figures.append(f"<figure><img src=\"{png_data_uri(small)}\" width=\"{THUMB_WIDTH_PX}\" "
+                       f"height=\"{shown_h}\" alt=\"{esc(name)}\"><figcaption><code>{esc(name)}"
+                       f"</code><br>{line}{where}</figcaption></figure>")
+    if not figures:
+        return ""
+    more = (f"<p class=\"muted\">{len(rest) - MAX_THUMBS} more not shown.</p>"
+            if len(rest) > MAX_THUMBS else "")
+    return (f"<h3>Other saved captures</h3><div class=\"figures thumbs\">{''.join(figures)}"
+            f"</div>{more}")

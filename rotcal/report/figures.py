@@ -110,9 +110,10 @@ def checks_figure(checks: list[dict[str, Any]]) -> str | None:
         parts.append(text(width - right + 10, mid + 4,
                           f"{sign}{number_text(dev, dev_unit)} {dev_unit}", size=13,
                           css=f"dev {verdict}"))
+        zone = number_text(tolerance * factor, dev_unit)
         parts.append(text(width - right + 10, mid + 18,
-                          f"{'PASS' if passed else 'FAIL'}, ±{number_text(tolerance * factor, dev_unit)}"
-                          f" {dev_unit} zone", size=10, css="muted"))
+                          f"{'PASS' if passed else 'FAIL'}, ±{zone} {dev_unit} zone", size=10,
+                          css="muted"))
     svg = (f"<svg class=\"plot\" role=\"img\" viewBox=\"0 0 {width} {height}\" width=\"{width}\" "
            f"height=\"{height}\"><title>checks against tolerance</title>{''.join(parts)}</svg>")
     caption = ("Each check: the measured value's deviation from its nominal (or from the "

@@ -44,13 +44,14 @@ def unit_text(unit: object) -> str:
     return "" if unit in (None, "", "1") else str(unit).replace("um", "µm")
 
 
-def num(value: object, unit: object = None) -> str:
+def num(value: object, unit: object = None, *, show_unit: bool = True) -> str:
     """A number and its unit as HTML; the full-precision value shows on hover."""
     if not is_number(value):
         return esc(value)
     shown_unit = unit_text(unit)
     text = number_text(value, shown_unit)  # type: ignore[arg-type]
-    tail = f"\u2009<span class=\"unit\">{esc(shown_unit)}</span>" if shown_unit else ""
+    tail = (f"\u2009<span class=\"unit\">{esc(shown_unit)}</span>"
+            if shown_unit and show_unit else "")
     return f"<span class=\"num\" title=\"{esc(repr(value))}\">{esc(text)}</span>{tail}"
 
 
@@ -60,7 +61,7 @@ def value_html(value: object, unit: object = None) -> str:
         return num(value, unit)
     if isinstance(value, list):
         if all(is_number(v) for v in value):
-            inner = ", ".join(num(v) for v in value)
+            inner = ", ".join(num(v, unit, show_unit=False) for v in value)
             shown = unit_text(unit)
             tail = f"\u2009<span class=\"unit\">{esc(shown)}</span>" if shown else ""
             return f"({inner}){tail}"

@@ -76,6 +76,8 @@ pre.quote { background: #fff; padding: 8px 10px; border: 1px solid #efc7c4; over
 figure { margin: 12px 0 22px; }
 figcaption { font-size: 13.5px; color: #3b4254; max-width: 1000px; margin-top: 4px; }
 .figures { display: flex; flex-wrap: wrap; gap: 8px 26px; }
+.figures figure { width: 470px; }
+.thumbs figure { width: 250px; margin: 0; }
 svg.plot { background: #fff; max-width: 100%; height: auto; }
 svg .grid { stroke: #eceef3; stroke-width: 1; }
 svg .frame { fill: none; stroke: #9aa1b1; stroke-width: 1; }
@@ -89,13 +91,15 @@ svg .zone { fill: #dff0e3; stroke: #8cc79b; }
 svg .baseline { stroke: #c5cad5; } svg .tick { stroke: #9aa1b1; }
 svg .nominal { stroke: var(--ink); stroke-width: 1.5; }
 svg .dot.pass { fill: var(--ok); } svg .dot.fail { fill: var(--bad); }
-svg .dev.pass { fill: var(--ok); font-weight: 600; } svg .dev.fail { fill: var(--bad); font-weight: 700; }
+svg .dev.pass { fill: var(--ok); font-weight: 600; }
+svg .dev.fail { fill: var(--bad); font-weight: 700; }
 svg .check-name { font-weight: 600; fill: var(--ink); }
 svg .lane { stroke: #eceef3; }
 svg .ev { fill: #7d8699; } svg .ev.capture { fill: #b9c6e4; } svg .ev.saved { fill: var(--accent); }
 svg .ev.focus { fill: #7b4fb4; } svg .ev.edge { fill: #0f8a8a; } svg .ev.check { fill: var(--ok); }
 svg .ev.failed, svg .ev.abort, svg .ev.internal_error { fill: var(--bad); }
 figure.edge .pair { display: flex; gap: 14px; align-items: flex-start; }
+figure.edge dl { margin: 0; font-size: 13.5px; gap: 2px 12px; align-content: start; }
 .overlay { position: relative; flex: none; border: 1px solid var(--line); }
 .overlay img { display: block; }
 .overlay svg { position: absolute; left: 0; top: 0; }

@@ -48,10 +48,8 @@ class RunData:
         error = self.result.get("error")
         if isinstance(error, dict):
             return error
-        for event in reversed(self.journal):
-            if event.get("event") == "abort":
-                return event
-        return None
+        aborts = [event for event in self.journal if event.get("event") == "abort"]
+        return aborts[-1] if aborts else None
 
     @property
     def checks(self) -> list[dict[str, Any]]:

@@ -268,7 +268,7 @@ def program_section(run: RunData) -> str:
         opened = " open" if is_error_file else ""
         blocks.append(f"<details{opened}><summary><code>{esc(name)}</code> "
                       f"({len(lines)} lines)</summary><pre class=\"listing\">"
-                      + "\n".join(lines) + "</pre></details>")
+                      + "".join(lines) + "</pre></details>")
     parameters = as_dict(p.get("parameters"))
     params = ""
     if parameters:
