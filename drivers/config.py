@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 import time
-import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -31,6 +30,7 @@ from rotcal.drivers.modbus_table import (
     ModbusTableSettings,
     check_target,
 )
+from rotcal.drivers.toml_input import first_error, load_toml
 from rotcal.drivers.virtual import EXAMPLE_SCENE, Scene, VirtualMachine, load_scene, parse_scene
 from rotcal.machine import (
     AXIS_NAMES,
@@ -187,34 +187,14 @@ class MachineConfig:
         return path if path.is_absolute() else self.source.parent / path
 
 
-def _tuples(value: Any) -> Any:
-    if isinstance(value, list):
-        return tuple(_tuples(v) for v in value)
-    if isinstance(value, dict):
-        return {k: _tuples(v) for k, v in value.items()}
-    return value
-
-
-def _describe_error(error: Mapping[str, Any]) -> str:
-    key = ".".join(str(p) for p in error["loc"] if p != "[key]") or "(top level)"
-    if error["type"] == "extra_forbidden":
-        return f"key '{key}': unknown key"
-    message = str(error["msg"]).removeprefix("Value error, ")
-    if "input" in error and error["type"] != "missing" and not isinstance(error["input"], dict):
-        message += f" (got {error['input']!r})"
-    return f"key '{key}': {message}"
-
-
 def parse_machine_config(text: str, source: Path) -> MachineConfig:
     """Check a configuration given as TOML text; `source` names it and anchors paths."""
+    raw = load_toml(text, source, ConfigError)
     try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{source}: not valid TOML: {exc}") from None
-    try:
-        spec = MachineSection.model_validate(_tuples(raw))
+        spec = MachineSection.model_validate(raw)
     except ValidationError as exc:
-        raise ConfigError(f"{source}: {_describe_error(exc.errors()[0])}") from None
+        key, message = first_error(exc)
+        raise ConfigError(f"{source}: key '{key}': {message}") from None
     return MachineConfig(spec=spec, source=source)
 
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +17,7 @@ from typing import Annotated, Any, NoReturn
 import numpy as np
 from pydantic import Field, ValidationError, field_validator
 
+from rotcal.drivers.toml_input import first_error, load_toml
 from rotcal.drivers.virtual import polygons as pg
 from rotcal.drivers.virtual.artifacts import ARTIFACT_KINDS, ArtifactSpec, Cuboid, Spec
 from rotcal.drivers.virtual.optics import na_from_depth_of_field
@@ -150,37 +150,6 @@ class Scene:
                 "sha256": hashlib.sha256(self.text.encode()).hexdigest(), "scene": data}
 
 
-def _tuples(value: Any) -> Any:
-    """TOML arrays → tuples (the strict models take fixed-length tuples)."""
-    if isinstance(value, list):
-        return tuple(_tuples(v) for v in value)
-    if isinstance(value, dict):
-        return {k: _tuples(v) for k, v in value.items()}
-    return value
-
-
-def _key(loc: tuple[int | str, ...]) -> str:
-    out = ""
-    for part in loc:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out
-
-
-def _first_error(exc: ValidationError, prefix: tuple[int | str, ...]) -> tuple[str, str]:
-    err = exc.errors()[0]
-    loc = prefix + tuple(err["loc"])
-    msg = err["msg"].removeprefix("Value error, ")
-    if err["type"] == "extra_forbidden":
-        msg = "unknown key"
-    elif err["type"] == "missing" and loc and isinstance(loc[-1], int):
-        loc, msg = loc[:-1], "has the wrong number of values (too few)"
-    elif err["type"] in ("too_long", "too_short"):
-        msg = f"has the wrong number of values (got {err['input']!r})"
-    elif "input" in err and err["type"] != "missing" and "got" not in msg:
-        msg += f" (got {err['input']!r})"
-    return _key(loc), msg
-
-
 def _parse_objects(raw: tuple[dict[str, Any], ...], fail: Fail) -> tuple[ArtifactSpec, ...]:
     objects: list[ArtifactSpec] = []
     for i, entry in enumerate(raw):
@@ -193,7 +162,7 @@ def _parse_objects(raw: tuple[dict[str, Any], ...], fail: Fail) -> tuple[Artifac
         try:
             objects.append(ARTIFACT_KINDS[kind].model_validate(entry))
         except ValidationError as exc:
-            fail(*_first_error(exc, ("objects", i)))
+            fail(*first_error(exc, ("objects", i)))
     return tuple(objects)
 
 
@@ -221,14 +190,11 @@ def parse_scene(text: str, source: str = "<scene>") -> Scene:
     def fail(key: str, message: str) -> NoReturn:
         raise SceneError(f"{source}: key '{key}': {message}")
 
+    raw = load_toml(text, source, SceneError)
     try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SceneError(f"{source}: not valid TOML: {exc}") from None
-    try:
-        spec = SceneSpec.model_validate(_tuples(raw))
+        spec = SceneSpec.model_validate(raw)
     except ValidationError as exc:
-        fail(*_first_error(exc, ()))
+        fail(*first_error(exc))
     objects = _parse_objects(spec.objects, fail)
     _check_layout(spec, objects, fail)
     return Scene(spec=spec, objects=objects, source=source, text=text)

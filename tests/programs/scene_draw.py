@@ -1,0 +1,187 @@
+"""Drawn calibration scenes and in-process runs of the shipped programs.
+
+Shared by tests/programs/test_calibrate_axis_e2e.py (hypothesis draws) and
+bench/bench_calibration.py (numpy draws): one scene definition, one way to run a program and
+read its record. The ranges are issue 5's acceptance ranges for calibrate_axis.mprog.
+
+The true axis is known here because this module writes the scene; the programs never see it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from rotcal.cli import main
+from rotcal.drivers.virtual import parse_scene
+
+ROOT = Path(__file__).resolve().parents[2]
+PROGRAMS = ROOT / "programs"
+CALIBRATE = PROGRAMS / "calibrate_axis.mprog"
+CALIBRATE_PAPER = PROGRAMS / "calibrate_axis_paper.mprog"
+VERIFY = PROGRAMS / "verify_gauge_block.mprog"
+VERIFY_SCENE = PROGRAMS / "scenes" / "verify_gauge_block.toml"
+
+GUESS_MM = (204.8, 278.5, -10.3)  # the programs' default `guess`
+ORIGIN_SPREAD_MM = 2.0  # true origin within ± this of guess, in each of X, Y, Z
+PLACEMENT_SPREAD_MM = 3.0  # block centre within ± this of the axis, in x and y
+YAW_SPREAD_DEG = 0.1  # block yaw within ± this
+THICKNESS_RANGE_MM = (15.0, 25.0)  # L, along X
+HEIGHT_RANGE_MM = (20.0, 40.0)  # H, along Z
+WIDTH_RANGE_MM = (30.0, 50.0)  # along Y
+NOMINAL_PIXEL_UM = 1.15  # the camera's k at full resolution
+GAUGE_NOMINAL_MM = 80.0  # the verification scene's gauge block length
+
+# `uniform(lo, hi)` returns a number in [lo, hi]: a hypothesis draw or a numpy one.
+Uniform = Callable[[float, float], float]
+
+
+@dataclass(frozen=True)
+class BlockScene:
+    """A cuboid calibration block on a rotary axis: the truth of one drawn case."""
+
+    seed: int
+    origin_mm: tuple[float, float, float]
+    direction: tuple[float, float, float]  # unit vector
+    thickness_mm: float  # L, along X at table angle 0 (the measured value, exactly)
+    width_mm: float  # along Y (true)
+    height_mm: float  # H, along Z (the measured value, exactly)
+    position_mm: tuple[float, float]  # block base centre, table frame, from O_R
+    yaw_deg: float
+
+    @property
+    def nominal_width_mm(self) -> float:
+        """What a drawing would say: the true width to the nearest millimetre."""
+        return float(round(self.width_mm))
+
+    @property
+    def tilt_deg(self) -> float:
+        return math.degrees(math.acos(min(1.0, self.direction[2])))
+
+    def toml(self) -> str:
+        ox, oy, oz = self.origin_mm
+        dx, dy, dz = self.direction
+        px, py = self.position_mm
+        return (
+            f"seed = {self.seed}\n\n[axis]\norigin = [{ox!r}, {oy!r}, {oz!r}]\n"
+            f"direction = [{dx!r}, {dy!r}, {dz!r}]\n\n[[objects]]\nkind = \"cuboid\"\n"
+            f"name = \"block\"\n"
+            f"size = [{self.thickness_mm!r}, {self.width_mm!r}, {self.height_mm!r}]\n"
+            f"position = [{px!r}, {py!r}]\nyaw_deg = {self.yaw_deg!r}\n"
+        )
+
+    def overrides(self) -> list[str]:
+        """The measured L and H and the nominal W, as `--set` values."""
+        return [f"L={self.thickness_mm:.7f}mm", f"H={self.height_mm:.7f}mm",
+                f"W={self.nominal_width_mm:g}mm"]
+
+    def axis_at_height_mm(self, z_mm: float) -> tuple[float, float]:
+        """Where the true axis crosses the plane Z = z_mm (machine frame), in X and Y."""
+        ox, oy, oz = self.origin_mm
+        dx, dy, dz = self.direction
+        t = (z_mm - oz) / dz
+        return ox + t * dx, oy + t * dy
+
+
+def draw_block_scene(uniform: Uniform, seed: int, max_tilt_deg: float = 0.0) -> BlockScene:
+    """One scene inside the acceptance ranges; a tilt of up to `max_tilt_deg` if asked."""
+    origin = tuple(g + uniform(-ORIGIN_SPREAD_MM, ORIGIN_SPREAD_MM) for g in GUESS_MM)
+    tilt_rad = math.radians(uniform(0.0, max_tilt_deg)) if max_tilt_deg > 0 else 0.0
+    azimuth_rad = uniform(0.0, 2 * math.pi) if max_tilt_deg > 0 else 0.0
+    direction = (math.sin(tilt_rad) * math.cos(azimuth_rad),
+                 math.sin(tilt_rad) * math.sin(azimuth_rad), math.cos(tilt_rad))
+    scene = BlockScene(
+        seed=seed,
+        origin_mm=(origin[0], origin[1], origin[2]),
+        direction=direction,
+        thickness_mm=round(uniform(*THICKNESS_RANGE_MM), 7),
+        width_mm=round(uniform(*WIDTH_RANGE_MM), 4),
+        height_mm=round(uniform(*HEIGHT_RANGE_MM), 7),
+        position_mm=(uniform(-PLACEMENT_SPREAD_MM, PLACEMENT_SPREAD_MM),
+                     uniform(-PLACEMENT_SPREAD_MM, PLACEMENT_SPREAD_MM)),
+        yaw_deg=uniform(-YAW_SPREAD_DEG, YAW_SPREAD_DEG),
+    )
+    parse_scene(scene.toml())  # a drawn scene the simulator refuses is a bug here
+    return scene
+
+
+@dataclass(frozen=True)
+class Run:
+    """What one `rotcal run` left: its exit code and the parts of its record we use."""
+
+    exit_code: int
+    result: dict[str, Any]
+    captures: int
+
+    def value(self, name: str) -> Any:
+        return self.result["values"][name]["value"]
+
+    @property
+    def origin_mm(self) -> tuple[float, float, float]:
+        x, y, z = self.result["calibration"]["origin_mm"]
+        return float(x), float(y), float(z)
+
+    @property
+    def machine_time_s(self) -> float:
+        return float(self.result["provenance"]["machine_time_s"])
+
+    @property
+    def failed_checks(self) -> list[str]:
+        return [c["name"] for c in self.result.get("checks", []) if not c["passed"]]
+
+
+def run_program(program: Path, scene: Path, out: Path, store: Path,
+                overrides: list[str] | None = None, decimation: int = 1) -> Run:
+    """`rotcal run` in this process. On a decimated sensor k is set to its pixel's size."""
+    sets = list(overrides or [])
+    if decimation != 1:
+        sets.append(f"k={NOMINAL_PIXEL_UM * decimation:g}um/px")
+    argv = ["run", str(program), "--scene", str(scene), "--out", str(out), "--store",
+            str(store), "--decimation", str(decimation), "--quiet"]
+    for s in sets:
+        argv += ["--set", s]
+    code = main(argv)
+    result: dict[str, Any] = json.loads((out / "result.json").read_text("utf-8"))
+    journal = (out / "journal.jsonl").read_text("utf-8").splitlines()
+    captures = sum(1 for line in journal if json.loads(line)["event"] == "capture")
+    return Run(code, result, captures)
+
+
+def calibrate(program: Path, scene: BlockScene, work: Path, decimation: int = 1) -> Run:
+    """Write the scene under `work` and run a calibration program on it."""
+    work.mkdir(parents=True, exist_ok=True)
+    scene_file = work / "scene.toml"
+    scene_file.write_text(scene.toml(), encoding="utf-8")
+    return run_program(program, scene_file, work / program.stem, work / "cal.sqlite",
+                       scene.overrides(), decimation)
+
+
+def gauge_scene_toml(origin_mm: tuple[float, float, float], seed: int) -> str:
+    """The shipped verification scene with its axis moved to `origin_mm` and a new seed."""
+    lines = []
+    section = ""
+    for line in VERIFY_SCENE.read_text("utf-8").splitlines():
+        stripped = line.strip()
+        if stripped.startswith("["):
+            section = stripped
+        if section == "" and stripped.startswith("seed"):
+            line = f"seed = {seed}"
+        elif section == "[axis]" and stripped.startswith("origin"):
+            line = f"origin = [{origin_mm[0]!r}, {origin_mm[1]!r}, {origin_mm[2]!r}]"
+        lines.append(line)
+    text = "\n".join(lines) + "\n"
+    parse_scene(text)
+    return text
+
+
+def verify(scene: BlockScene, work: Path, seed: int, decimation: int = 1) -> Run:
+    """verify_gauge_block.mprog on the gauge scene with this scene's axis, using the
+    calibration that `calibrate(..., work)` stored."""
+    scene_file = work / "gauge.toml"
+    scene_file.write_text(gauge_scene_toml(scene.origin_mm, seed), encoding="utf-8")
+    return run_program(VERIFY, scene_file, work / "verify", work / "cal.sqlite",
+                       decimation=decimation)

@@ -1,0 +1,104 @@
+"""The report of real runs: what it shows, and that it references nothing outside itself."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+from pathlib import Path
+
+from rotcal.report import build_report, load_run, write_report
+from rotcal.report.page import CSP
+from tests.report.html_scan import external_references, scan
+from tests.report.records import ABORT_LINE, ABORTING_PROGRAM
+
+
+def _journal(run: Path) -> list[dict[str, object]]:
+    return [json.loads(line) for line in (run / "journal.jsonl").read_text().splitlines()]
+
+
+def test_calibration_report_is_self_contained(calibration_run: Path) -> None:
+    path = write_report(calibration_run)
+    assert path == calibration_run / "report.html"
+    html = path.read_text(encoding="utf-8")
+    page = scan(html)
+    assert external_references(page) == []
+    assert "url(" not in html and "@import" not in html
+    assert [s.attrs for s in page.all("script")] == [{}]  # the one inline self-check
+    csp = [m.attrs["content"] for m in page.all("meta")
+           if m.attrs.get("http-equiv") == "Content-Security-Policy"]
+    assert csp == [CSP] and "default-src 'none'" in CSP
+
+
+def test_calibration_report_shows_every_edge_on_its_image(calibration_run: Path) -> None:
+    page = scan(build_report(load_run(calibration_run)))
+    edges = [e for e in _journal(calibration_run) if e["event"] == "edge"]
+    figures = [f for f in page.all("figure") if "edge" in f.attrs.get("class", "").split()]
+    assert edges and len(figures) == len(edges)
+    # each edge: its whole image and its zoom, both PNG data URIs
+    images = [i for i in page.all("img") if "capture_" in i.attrs.get("alt", "")]
+    assert len(images) >= 2 * len(edges)
+    assert all(i.attrs["src"].startswith("data:image/png;base64,") for i in images)
+    # the re-measured points agree with the record, so they are drawn
+    assert len(page.with_class("pt")) > 10 * len(edges)
+    assert len(page.with_class("fit")) == 2 * len(edges)
+
+
+def test_calibration_report_shows_results_focus_and_timeline(calibration_run: Path) -> None:
+    result = json.loads((calibration_run / "result.json").read_text())
+    page = scan(build_report(load_run(calibration_run)))
+    text = page.plain_text
+    assert "COMPLETED" in text and f"all {len(result['checks'])} checks" in text
+    for name in result["values"]:
+        assert name in text
+    focus = [e for e in _journal(calibration_run) if e["event"] == "focus"]
+    titles = re.findall(r"<title>([^<]*)</title>", build_report(load_run(calibration_run)))
+    assert focus and sum(t.startswith("focus curve") for t in titles) == len(focus)
+    assert "journal timeline" in titles and "checks against tolerance" in titles
+    assert len(page.with_class("sample")) == sum(len(e["samples"]) for e in focus)
+    assert len(page.with_class("dot")) == len(result["checks"])
+    assert "axis origin O_R (X, Y, Z)" in text
+    assert len(page.with_class("badge")) == len(result["checks"])
+
+
+def test_aborted_report_shows_the_error_and_the_line(aborted_run: Path) -> None:
+    result = json.loads((aborted_run / "result.json").read_text())
+    page = scan(write_report(aborted_run).read_text(encoding="utf-8"))
+    assert "ABORTED" in page.plain_text
+    assert result["error"]["message"] in page.plain_text
+    failing = page.with_class("err")
+    assert len(failing) == 1 and failing[0].attrs["id"] == f"src0-L{ABORT_LINE}"
+    assert ABORTING_PROGRAM.splitlines()[ABORT_LINE - 1] in page.plain_text
+    links = [a.attrs["href"] for a in page.all("a")]
+    assert f"#src0-L{ABORT_LINE}" in links
+    assert external_references(page) == []
+    # every anchor a link points to is on the page
+    ids = {e.attrs["id"] for e in page.elements if "id" in e.attrs}
+    assert {h[1:] for h in links} <= ids
+
+
+def test_budget_report_has_each_component(budget_run: Path) -> None:
+    result = json.loads((budget_run / "result.json").read_text())
+    page = scan(build_report(load_run(budget_run)))
+    text = page.plain_text
+    for budget in result["budgets"]:
+        assert budget["name"] in text
+        for component in budget["components"]:
+            assert component["component"] in text
+        assert f"{budget['U']:.3f}" in text  # µm to the nanometre
+    assert "Monte Carlo (200000 trials, seed 1)" in text
+    assert len(page.all("img")) == 0
+
+
+def test_partial_record_still_reports(aborted_run: Path, tmp_path: Path) -> None:
+    """Images gone, the journal cut mid-line, result.json reduced to its status."""
+    run = tmp_path / "partial"
+    shutil.copytree(aborted_run, run)
+    shutil.rmtree(run / "images")
+    journal = (run / "journal.jsonl").read_text()
+    (run / "journal.jsonl").write_text(journal[: len(journal) // 2] + "{\"t_s\": 1.0, \"ev")
+    (run / "result.json").write_text(json.dumps({"status": "aborted"}))
+    page = scan(write_report(run).read_text(encoding="utf-8"))
+    assert "ABORTED" in page.plain_text
+    assert "1 line(s) of journal.jsonl are not JSON objects" in page.plain_text
+    assert "the record does not say why" in page.plain_text
