@@ -292,7 +292,10 @@ def _to_table(args: Sequence[Value]) -> Value:
         raise EvalError(f"to_table() takes a point in mm, not {kind_of(point)}")
     if not isinstance(calibration, Record) or calibration.kind != "calibration":
         raise EvalError("to_table(point, axis, angle): axis is a calibration")
-    origin, direction = calibration.fields["origin"], calibration.fields["direction"]
+    origin, direction = calibration.fields.get("origin"), calibration.fields.get("direction")
+    if origin is None or direction is None:
+        raise EvalError("to_table(point, axis, angle): this calibration has no axis (no "
+                        "origin and direction)")
     assert isinstance(origin, Vector) and isinstance(direction, Vector)
     a = quantity(angle, "the table angle")
     if a.dim != ANGLE:

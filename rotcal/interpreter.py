@@ -566,24 +566,27 @@ class Interpreter:
 
 
 def calibration_value(number: int, saved: Mapping[str, Any], span: ast.Span) -> Record:
-    """A stored calibration as the language sees it: origin, direction, id, and each further
-    value saved with its unit."""
+    """A stored calibration as the language sees it: its number, `origin` and `direction`
+    when it has them (an axis calibration), and each further value saved with its unit."""
+    fields: dict[str, Value] = {"id": Quantity(float(number))}
     try:
-        fields: dict[str, Value] = {
-            "origin": Vector(tuple(float(v) for v in saved["origin_mm"]), LENGTH),
-            "direction": Vector(tuple(float(v) for v in saved["direction"])),
-            "id": Quantity(float(number)),
-        }
-    except (KeyError, TypeError, ValueError):
-        raise RunError(f"calibration {number} has no origin_mm and direction", span) from None
+        if "origin_mm" in saved:
+            fields["origin"] = Vector(tuple(float(v) for v in saved["origin_mm"]), LENGTH)
+        if "direction" in saved:
+            fields["direction"] = Vector(tuple(float(v) for v in saved["direction"]))
+    except (TypeError, ValueError):
+        raise RunError(f"calibration {number} has an unreadable origin or direction",
+                       span) from None
     for name, entry in saved.items():
         if name in fields or not isinstance(entry, dict) or "value" not in entry:
             continue
         unit = entry.get("unit")
+        value = entry["value"]
+        if not isinstance(value, int | float) or isinstance(value, bool):
+            continue
         try:
-            if isinstance(entry["value"], (int, float)) and not isinstance(entry["value"], bool):
-                fields[name] = Quantity.of(float(entry["value"]), None if unit in (None, "1")
-                                           else str(unit).replace("µ", "u"))
+            fields[name] = Quantity.of(float(value), None if unit in (None, "1")
+                                       else str(unit).replace("µ", "u"))
         except DimensionError:
             continue  # a unit the language cannot write stays in the store only
     return Record("calibration", fields)

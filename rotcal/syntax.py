@@ -8,7 +8,10 @@ anything but the syntax error.
 
 from __future__ import annotations
 
+import gc
 import math
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from functools import cache
 from importlib import resources
 from typing import Any, NoReturn
@@ -21,6 +24,8 @@ from lark.exceptions import (
     UnexpectedInput,
     UnexpectedToken,
 )
+from lark.parse_tree_builder import ExpandSingleChild
+from lark.parsers.lalr_analysis import Shift
 
 from rotcal import ast
 from rotcal.diagnostics import Diagnostic, RotcalSyntaxError
@@ -68,13 +73,22 @@ def _parser() -> lark.Lark:
 
 
 def parse(text: str | bytes, file: str = "<text>") -> ast.Program:
-    """Parse a whole program. Returns its AST or raises `RotcalSyntaxError`."""
-    source = _normalise(text, file)
+    """Parse a whole program. Returns its AST or raises `RotcalSyntaxError`.
+
+    The fast loop (`_FastLalr`) parses; if it meets anything wrong, lark's own parser
+    reads the text again from the start, so every error is lark's, worded as before.
+    """
+    source = _normalise(text, file) + "\n"
     builder = _parser()
     _ToAst.file = file
     _ToAst.depth = {}
     try:
-        program = builder.parse(source + "\n")
+        with _gc_paused():
+            try:
+                program = _fast_parser().parse(source)
+            except (_Rejected, _TooDeep, _LiteralError):
+                _ToAst.depth = {}
+                program = builder.parse(source)
     except _TooDeep as deep:
         _fail(f"{deep.what} nested too deeply (more than {MAX_NESTING} levels)",
               file, deep.span.line, deep.span.column, source)
@@ -86,6 +100,137 @@ def parse(text: str | bytes, file: str = "<text>") -> ast.Program:
         _ToAst.depth = {}
     assert isinstance(program, ast.Program)
     return program
+
+
+@contextmanager
+def _gc_paused() -> Iterator[None]:
+    """Hold the cyclic garbage collector while a tree is built.
+
+    Building allocates tens of thousands of nodes that all stay alive; each collection
+    would walk the growing tree again, which costs about a third of the parse.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
+class _Rejected(Exception):
+    """The fast loop met text that lark's parser must judge (and word the error for)."""
+
+
+_Reduce = tuple[int, Callable[[list[Any]], Any], str]
+_Action = int | str | _Reduce
+"""A shift (the next state), a unit reduction that keeps its value (the rule's name), or
+a reduction (number of children, lark's callback, the rule's name)."""
+
+
+class _FastLalr:
+    """lark's LALR(1) loop, leaner: the same parse table, the same per-state lexers (the
+    contextual lexer's regular expressions and keyword tables) and the same tree callbacks.
+
+    It only ever returns the tree lark's parser would return for the same text; on any
+    input lark would reject it raises `_Rejected` and lark parses again to say why. The
+    savings: tokens are made in line, and unit reductions (`?sum: product`, ten deep for
+    every atom) move the parser state without calling lark's `ExpandSingleChild`.
+    """
+
+    def __init__(self, builder: lark.Lark) -> None:
+        frontend: Any = builder.parser
+        table: Any = frontend.parser.parser.parse_table
+        callbacks: Any = frontend.parser.parser.callbacks
+        self.start_state: int = table.start_states["start"]
+        self.end_state: int = table.end_states["start"]
+        self.actions: dict[int, dict[str, _Action]] = {}  # by state, then terminal
+        self.gotos: dict[int, dict[str, int]] = {}  # by state, then rule
+        for state, row in table.states.items():
+            actions: dict[str, _Action] = self.actions.setdefault(state, {})
+            gotos = self.gotos.setdefault(state, {})
+            for symbol, (action, arg) in row.items():
+                if not symbol.isupper():
+                    assert action is Shift
+                    gotos[str(symbol)] = arg
+                elif action is Shift:
+                    actions[str(symbol)] = arg
+                elif len(arg.expansion) == 1 and type(callbacks[arg]) is ExpandSingleChild:
+                    actions[str(symbol)] = str(arg.origin.name)
+                else:
+                    actions[str(symbol)] = (len(arg.expansion), callbacks[arg],
+                                            str(arg.origin.name))
+        self.lexers: dict[int, tuple[Any, dict[str, str], frozenset[str], frozenset[str]]] = {}
+        for state, lexer in frontend.lexer.lexers.items():
+            (regex,) = lexer.scanner._mres
+            keywords: dict[str, str] = {}
+            for kind, unless in lexer.callback.items():
+                assert kind == "NAME", kind  # only NAME hides keywords in this grammar
+                keywords = {t.pattern.value: t.name for t in unless.scanner.terminals}
+            self.lexers[state] = (regex.match, keywords, lexer.ignore_types,
+                                  lexer.newline_types)
+
+    def parse(self, text: str) -> Any:
+        """Mirrors `lark.lexer.BasicLexer.next_token` and `ParserState.feed_token`."""
+        actions, gotos, lexers = self.actions, self.gotos, self.lexers
+        states = [self.start_state]
+        values: list[Any] = []
+        pos, line, line_start, size_text = 0, 1, 0, len(text)
+        make = str.__new__
+        while True:
+            match, keywords, ignore, newline = lexers[states[-1]]
+            token = None
+            while pos < size_text:
+                m = match(text, pos)
+                if m is None:
+                    raise _Rejected
+                kind: str = m.lastgroup
+                value: str = m.group()
+                end: int = m.end()
+                if kind not in ignore:
+                    token = make(Token, value)
+                    token.type = keywords.get(value, kind) if kind == "NAME" else kind
+                    token.value = value
+                    token.start_pos = pos
+                    token.line = line
+                    token.column = pos - line_start + 1
+                if kind in newline and "\n" in value:
+                    line += value.count("\n")
+                    line_start = pos + value.rindex("\n") + 1
+                pos = end
+                if token is not None:
+                    token.end_line = line
+                    token.end_column = end - line_start + 1
+                    token.end_pos = end
+                    break
+            kind = "$END" if token is None else token.type
+            while True:
+                action = actions[states[-1]].get(kind)
+                if action is None:
+                    raise _Rejected
+                if type(action) is int:
+                    if token is None:
+                        raise _Rejected
+                    states.append(action)
+                    values.append(token)
+                    break
+                if type(action) is str:
+                    states[-1] = gotos[states[-2]][action]
+                else:
+                    size, callback, name = action
+                    children = values[-size:] if size else []
+                    if size:
+                        del states[-size:]
+                        del values[-size:]
+                    values.append(callback(children))
+                    states.append(gotos[states[-1]][name])
+                if token is None and states[-1] == self.end_state:
+                    return values[-1]
+
+
+@cache
+def _fast_parser() -> _FastLalr:
+    return _FastLalr(_parser())
 
 
 def parse_expression(text: str, what: str = "<value>") -> ast.Expr:
@@ -258,20 +403,37 @@ def _split(children: list[Any]) -> tuple[ast.Span, list[Any]]:
     """The span covering all children, and the children with punctuation dropped.
 
     The parser keeps every token (so a statement's span starts at its keyword); the
-    callbacks see only the meaningful ones.
+    callbacks see only the meaningful ones. (`_edges` for each end, with its two
+    commonest cases, a token and a node, written out: this runs once per node.)
     """
-    first = last = None
+    start = end = None
     for child in children:
-        first = _edges(child)
-        if first is not None:
+        if isinstance(child, Token):
+            if child.line is not None and child.type != "_NL":
+                start = child.line, child.column or 1
+                break
+        elif isinstance(child, ast.Node):
+            if child.span.line:
+                start = child.span.line, child.span.column
+                break
+        elif (edges := _edges(child)) is not None:
+            start = edges[0]
             break
     for child in reversed(children):
-        last = _edges(child)
-        if last is not None:
+        if isinstance(child, Token):
+            if child.line is not None and child.type != "_NL":
+                end = child.end_line or child.line, child.end_column or 1
+                break
+        elif isinstance(child, ast.Node):
+            if child.span.line:
+                end = child.span.end_line, child.span.end_column
+                break
+        elif (edges := _edges(child)) is not None:
+            end = edges[1]
             break
-    if first is not None and last is not None:
-        span = ast.Span(file=_ToAst.file, line=first[0][0], column=first[0][1],
-                        end_line=last[1][0], end_column=last[1][1])
+    if start is not None and end is not None:
+        span = ast.Span(file=_ToAst.file, line=start[0], column=start[1],
+                        end_line=end[0], end_column=end[1])
     else:
         span = ast.Span(file=_ToAst.file)
     kept = [c for c in children if not isinstance(c, Token) or c.type in _KEPT_TERMINALS]

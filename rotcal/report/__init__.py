@@ -12,7 +12,8 @@ import os
 import tempfile
 from pathlib import Path
 
-from rotcal.report.edge_images import edge_figures, other_images
+from rotcal.report.circles import circle_figures
+from rotcal.report.edge_images import Images, edge_figures, other_images
 from rotcal.report.figures import checks_figure, focus_figure, timeline_figure
 from rotcal.report.markup import esc, section
 from rotcal.report.page import document
@@ -46,9 +47,13 @@ def build_report(run: RunData) -> str:
     budgets = budgets_section(run)
     if budgets:
         body.append(("budgets", "Budgets", budgets))
-    edges = "".join(edge_figures(run)) + other_images(run)
+    images = Images(run)
+    edges = "".join(edge_figures(run, images)) + other_images(run, images)
     if edges:
         body.append(("edges", "Images", section("edges", "Edges and images", edges)))
+    circles = circle_figures(run)
+    if circles:
+        body.append(("circles", "Circles", section("circles", "Circle fits", "".join(circles))))
     focus = [f for i, e in enumerate(run.events("focus"), start=1)
              if (f := focus_figure(e, i)) is not None]
     if focus:

@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from rotcal.report.figures import where
 from rotcal.report.markup import as_float, definition_list, esc, num
 from rotcal.report.run_data import EdgeShot, RunData, as_dict
 from rotcal.vision import EdgeMeasurement, VisionError, measure_edge, read_grey
@@ -106,11 +107,36 @@ def _remeasure(image: npt.NDArray[Any], event: dict[str, Any], recorded: EdgeLin
                    f"{found.points_used} points, drawn green")
 
 
-def edge_figure(run: RunData, shot: EdgeShot, index: int) -> str:
+class Images:
+    """The run's saved captures, each decoded once however many edges were measured on it
+    (decoding a full-size 16-bit PNG, ~0.1 s, is most of a report's time)."""
+
+    def __init__(self, run: RunData) -> None:
+        self.run = run
+        self.decoded: dict[str, npt.NDArray[Any] | VisionError] = {}
+
+    def _read(self, name: str) -> npt.NDArray[Any] | VisionError:
+        try:
+            return read_grey(self.run.run_dir / name)
+        except VisionError as exc:
+            return exc
+
+    def get(self, name: str) -> npt.NDArray[Any]:
+        """The image; raises VisionError when it is missing or unreadable."""
+        found = self.decoded.get(name)
+        if found is None:
+            found = self._read(name)
+            self.decoded[name] = found
+        if isinstance(found, VisionError):
+            raise found
+        return found
+
+
+def edge_figure(run: RunData, shot: EdgeShot, index: int, images: Images) -> str:
     """One edge: whole image, zoom on the edge at the centre row/column, the numbers."""
     e = shot.event
     facts = _facts(shot)
-    caption_head = f"<b>Edge {index}</b>, line {esc(e.get('line', '?'))}. "
+    caption_head = f"<b>Edge {index}</b>, {where(e)}. "
     offset, angle = as_float(e.get("offset_px")), as_float(e.get("angle_deg"))
     orientation = str(e.get("orientation", "vertical"))
     if shot.image is None:
@@ -118,7 +144,7 @@ def edge_figure(run: RunData, shot: EdgeShot, index: int) -> str:
         return (f"<figure class=\"edge\"><div class=\"pair\"><div class=\"noimage\">no saved "
                 f"image</div>{facts}</div><figcaption>{caption_head}{note}</figcaption></figure>")
     try:
-        image = read_grey(run.run_dir / shot.image)
+        image = images.get(shot.image)
     except VisionError as exc:
         return (f"<figure class=\"edge\"><div class=\"pair\"><div class=\"noimage\">image "
                 f"missing</div>{facts}</div><figcaption>{caption_head}{esc(exc)}</figcaption>"
@@ -131,12 +157,10 @@ def edge_figure(run: RunData, shot: EdgeShot, index: int) -> str:
     else:
         recorded = EdgeLine(orientation, offset, angle, width, height)
         found, note = _remeasure(image, e, recorded, full_scale)
-    grey = to_8bit(image, full_scale)
-
     shown_w = OVERVIEW_WIDTH_PX
     shown_h = max(1, round(height * shown_w / width))
-    small = np.asarray(cv2.resize(grey, (shown_w, shown_h), interpolation=cv2.INTER_AREA),
-                       dtype=np.uint8)
+    small = to_8bit(cv2.resize(image, (shown_w, shown_h), interpolation=cv2.INTER_AREA),
+                    full_scale)
     whole_box = (-0.5, -0.5, width - 0.5, height - 0.5)
     body = ""
     u_c, v_c = (width - 1) / 2.0, (height - 1) / 2.0
@@ -155,7 +179,7 @@ def edge_figure(run: RunData, shot: EdgeShot, index: int) -> str:
     overview = _overlaid(png_data_uri(small), (whole_box[0], whole_box[1], width, height),
                          shown_w, shown_h, body + cross, f"{shot.image}, whole", "whole")
 
-    crop = grey[zv0:zv0 + zh, zu0:zu0 + zw]
+    crop = to_8bit(image[zv0:zv0 + zh, zu0:zu0 + zw], full_scale)
     zoom_box = (zu0 - 0.5, zv0 - 0.5, zu0 + zw - 0.5, zv0 + zh - 0.5)
     zbody = ""
     if found is not None:
@@ -168,12 +192,12 @@ def edge_figure(run: RunData, shot: EdgeShot, index: int) -> str:
     zoom = _overlaid(png_data_uri(np.ascontiguousarray(crop)),
                      (zoom_box[0], zoom_box[1], zw, zh), ZOOM_SHOWN_PX, zoom_h, zbody,
                      f"{shot.image}, {zw} × {zh} px around the edge", "zoom pixelated")
-    where = (f"zoom: columns {zu0}–{zu0 + zw - 1}, rows {zv0}–{zv0 + zh - 1} of "
+    zoom_place = (f"zoom: columns {zu0}–{zu0 + zw - 1}, rows {zv0}–{zv0 + zh - 1} of "
              f"{width} × {height} px; grey levels linear, 0 to {full_scale:.0f}")
     return (f"<figure class=\"edge\"><div class=\"pair\">{overview}{zoom}{facts}</div>"
             f"<figcaption>{caption_head}Left: the whole image; right: the yellow box enlarged. "
             f"Red: the fitted line; blue cross: the image centre. {note[0].upper()}{note[1:]}. "
-            f"<span class=\"muted\">{esc(shot.image)}; {esc(where)}.</span></figcaption>"
+            f"<span class=\"muted\">{esc(shot.image)}; {esc(zoom_place)}.</span></figcaption>"
             "</figure>")
 
 
@@ -196,8 +220,15 @@ def _facts(shot: EdgeShot) -> str:
     return definition_list(items)
 
 
-def edge_figures(run: RunData) -> list[str]:
-    return [edge_figure(run, shot, i) for i, shot in enumerate(run.edge_shots(), start=1)]
+def edge_figures(run: RunData, images: Images) -> list[str]:
+    return [edge_figure(run, shot, i, images)
+            for i, shot in enumerate(run.edge_shots(), start=1)]
+
+
+def saved_images(run: RunData) -> list[str]:
+    """Every PNG in the run's images/ folder, as a name relative to the run directory."""
+    folder = run.run_dir / "images"
+    return sorted(f"images/{p.name}" for p in folder.glob("*.png")) if folder.is_dir() else []
 
 
 
@@ -205,24 +236,22 @@ THUMB_WIDTH_PX = 240
 MAX_THUMBS = 48
 
 
-def other_images(run: RunData) -> str:
+def other_images(run: RunData, images: Images) -> str:
     """Thumbnails of the saved captures no edge figure shows, with where each was taken."""
     shown = {shot.image for shot in run.edge_shots()}
-    captures = {e.get("image"): e for e in run.events("capture") if e.get("image")}
-    folder = run.run_dir / "images"
-    files = sorted(f"images/{p.name}" for p in folder.glob("*.png")) if folder.is_dir() else []
-    rest = [f for f in files if f not in shown]
+    captures = {e["image"]: e for e in run.events("capture") if isinstance(e.get("image"), str)}
+    rest = [f for f in saved_images(run) if f not in shown]
     figures = []
     full_scale = 2.0 ** run.bit_depth - 1
     for name in rest[:MAX_THUMBS]:
         try:
-            image = read_grey(run.run_dir / name)
+            image = images.get(name)
         except VisionError:
             continue
         height, width = image.shape[:2]
         shown_h = max(1, round(height * THUMB_WIDTH_PX / width))
-        small = np.asarray(cv2.resize(to_8bit(image, full_scale), (THUMB_WIDTH_PX, shown_h),
-                                      interpolation=cv2.INTER_AREA), dtype=np.uint8)
+        small = to_8bit(cv2.resize(image, (THUMB_WIDTH_PX, shown_h),
+                                   interpolation=cv2.INTER_AREA), full_scale)
         capture = captures.get(name, {})
         where = ", ".join(f"{esc(k)} {num(v, 'mm')}"
                           for k, v in as_dict(capture.get("readings_mm")).items())

@@ -9,6 +9,12 @@ from rotcal.report.run_data import RunData, as_list
 from rotcal.report.svg import Frame, Scale, line, nice_ticks, padded, text, tick_text
 
 
+def where(event: dict[str, Any]) -> str:
+    """`line N`, and the file when the event names one (a line inside an included file)."""
+    line_text = f"line {esc(event.get('line', '?'))}"
+    return f"{line_text} of <code>{esc(event['file'])}</code>" if "file" in event else line_text
+
+
 def figure(svg: str, caption: str) -> str:
     return f"<figure>{svg}<figcaption>{caption}</figcaption></figure>"
 
@@ -41,7 +47,7 @@ def focus_figure(event: dict[str, Any], index: int) -> str | None:
         parts.append(f"<circle cx=\"{frame.x(x):.2f}\" cy=\"{frame.y(m / peak):.2f}\" r=\"3\" "
                      f"class=\"sample\"><title>{esc(number_text(x, 'mm'))} mm: "
                      f"{m:.4g}</title></circle>")
-    facts = [f"line {esc(event.get('line', '?'))}", f"along {esc(axis)}"]
+    facts = [where(event), f"along {esc(axis)}"]
     if lower is not None and upper is not None:
         facts.append(f"range {num(lower, 'mm')} to {num(upper, 'mm')}")
     facts.append(f"{esc(event.get('captures', len(points)))} captures")
@@ -168,7 +174,8 @@ def timeline_figure(run: RunData) -> str | None:
         y = frame.y(len(_LANES) - i - 0.5)
         parts.append(text(frame.x.px0 - 8, y + 4, label, anchor="end", size=11))
         parts.append(line(frame.x.px0, y, frame.x.px1, y, "lane"))
-    for e in events:
+    # an abort is drawn last, so the end mark beside it cannot hide it
+    for e in sorted(events, key=lambda e: e.get("event") in ("abort", "internal_error")):
         kind = str(e.get("event", ""))
         if kind not in lane_of:
             continue

@@ -41,7 +41,9 @@ def number_text(value: float, unit: str | None = None) -> str:
 
 
 def unit_text(unit: object) -> str:
-    return "" if unit in (None, "", "1") else str(unit).replace("um", "µm")
+    if unit in (None, "", "1"):
+        return ""
+    return "µm" if unit == "um" else str(unit)
 
 
 def num(value: object, unit: object = None, *, show_unit: bool = True) -> str:
@@ -65,6 +67,11 @@ def value_html(value: object, unit: object = None) -> str:
             shown = unit_text(unit)
             tail = f"\u2009<span class=\"unit\">{esc(shown)}</span>" if shown else ""
             return f"({inner}){tail}"
+        shown = unit_text(unit)
+        if shown and all(isinstance(v, list) and all(is_number(c) for c in v) for v in value):
+            points = ", ".join("(" + ", ".join(num(c, unit, show_unit=False) for c in v) + ")"
+                               for v in value)
+            return f"[{points}]\u2009<span class=\"unit\">{esc(shown)}</span>"
         return "[" + ", ".join(entry_html(v) for v in value) + "]"
     if isinstance(value, dict):
         rows = [[f"<code>{esc(k)}</code>", entry_html(v)] for k, v in value.items()]

@@ -59,6 +59,11 @@ th { text-align: left; font-weight: 600; color: var(--muted); border-bottom: 2px
      padding: 5px 12px 5px 0; }
 td { border-bottom: 1px solid var(--line); padding: 5px 12px 5px 0; vertical-align: top; }
 table.inner td, table.inner th { border: 0; padding: 0 10px 0 0; }
+.values { display: grid; grid-template-columns: repeat(auto-fill, minmax(330px, 1fr));
+          gap: 0 28px; }
+.value { display: flex; gap: 14px; justify-content: space-between; align-items: baseline;
+         border-bottom: 1px solid var(--line); padding: 5px 0; }
+.value > span { text-align: right; }
 .num { font-variant-numeric: tabular-nums; white-space: nowrap; }
 .unit { color: var(--muted); }
 .muted { color: var(--muted); }
@@ -72,6 +77,7 @@ tr.fail td { background: #fbeceb; }
 .error h2 { border: 0; margin-top: 10px; color: var(--bad); }
 .error .message { font-size: 17px; font-weight: 600; }
 pre.quote { background: #fff; padding: 8px 10px; border: 1px solid #efc7c4; overflow-x: auto; }
+pre.quote .err { font-weight: 700; color: var(--bad); } pre.quote .ctx { color: var(--muted); }
 .note { color: var(--warn); }
 figure { margin: 12px 0 22px; }
 figcaption { font-size: 13.5px; color: #3b4254; max-width: 1000px; margin-top: 4px; }
@@ -95,6 +101,9 @@ svg .dev.pass { fill: var(--ok); font-weight: 600; }
 svg .dev.fail { fill: var(--bad); font-weight: 700; }
 svg .check-name { font-weight: 600; fill: var(--ink); }
 svg .lane { stroke: #eceef3; }
+svg .fitted { fill: none; stroke: var(--bad); stroke-width: 1.5; }
+svg .centre-mark { stroke: var(--bad); } svg .stem { stroke: var(--accent); }
+figure .pair { display: flex; gap: 14px; align-items: flex-start; flex-wrap: wrap; }
 svg .ev { fill: #7d8699; } svg .ev.capture { fill: #b9c6e4; } svg .ev.saved { fill: var(--accent); }
 svg .ev.focus { fill: #7b4fb4; } svg .ev.edge { fill: #0f8a8a; } svg .ev.check { fill: var(--ok); }
 svg .ev.failed, svg .ev.abort, svg .ev.internal_error { fill: var(--bad); }

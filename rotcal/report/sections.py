@@ -30,9 +30,18 @@ def status_of(run: RunData) -> tuple[str, str, str]:
         return "unknown", run.status.upper(), "the record does not say how the run ended"
     if failed:
         return "failed", "CHECK FAILED", f"{len(failed)} of {len(checks)} checks out of tolerance"
+    if len(checks) == 1:
+        return "passed", "COMPLETED", "its one check within tolerance"
     if checks:
         return "passed", "COMPLETED", f"all {len(checks)} checks within tolerance"
     return "passed", "COMPLETED", "no checks in this program"
+
+
+def _utc(stamp: object) -> str:
+    """An ISO time as the record writes it (2026-12-13T02:29:22Z), shown as 02:29:22 UTC."""
+    if not isinstance(stamp, str):
+        return "<span class=\"muted\">not recorded</span>"
+    return esc(stamp.replace("T", " ").removesuffix("Z") + " UTC")
 
 
 def _seconds(value: object) -> str:
@@ -67,8 +76,8 @@ def header(run: RunData) -> str:
                             f"{esc(sha[:12])}…</span>" if sha else "")),
         ("machine", machine_text),
         ("scene", scene_text),
-        ("started", esc(p.get("start_time", "?")) + " UTC"),
-        ("ended", esc(p.get("end_time", "?")) + " UTC"),
+        ("started", _utc(p.get("start_time"))),
+        ("ended", _utc(p.get("end_time"))),
         ("wall time", _seconds(p.get("wall_time_s"))),
         ("machine time", _seconds(p.get("machine_time_s"))
          + " <span class=\"muted\">(simulated on a virtual machine)</span>"
@@ -104,15 +113,42 @@ def _error_box(run: RunData) -> str:
     where = f"{esc(file)}:{esc(line)}:{esc(column)}"
     quoted = ""
     source = _source_text(run, file)
-    if source is not None and isinstance(line, int) and 1 <= line <= len(source.splitlines()):
-        code = source.splitlines()[line - 1]
-        caret = ""
-        if isinstance(column, int) and column >= 1:
-            caret = "\n" + " " * (len(str(line)) + 3 + column - 1) + "^"
-        quoted = f"<pre class=\"quote\">{line} | {esc(code)}{caret}</pre>"
+    lines = source.splitlines() if source is not None else []
+    if isinstance(line, int) and 1 <= line <= len(lines):
+        width = len(str(min(line + 2, len(lines))))
+        shown = []
+        for number in range(max(1, line - 3), min(line + 2, len(lines)) + 1):
+            code = esc(lines[number - 1])
+            if number == line:
+                shown.append(f"<span class=\"err\">▶ {number:>{width}} | {code}</span>")
+                if isinstance(column, int) and column >= 1:
+                    shown.append(" " * (width + 5 + column - 1) + "^")
+            else:
+                shown.append(f"<span class=\"ctx\">  {number:>{width}} | {code}</span>")
+        quoted = "<pre class=\"quote\">" + "\n".join(shown) + "</pre>"
         where = f"<a href=\"#{_anchor(run, file, line)}\">{where}</a>"
     return (f"<section id=\"error\" class=\"error\"><h2>Where it stopped</h2>"
-            f"<p class=\"message\">{esc(message)}</p><p>at {where}</p>{quoted}</section>")
+            f"<p class=\"message\">{esc(message)}</p><p>at {where}</p>{quoted}"
+            f"{_last_position(run)}</section>")
+
+
+def _last_position(run: RunData) -> str:
+    """Where the machine was last seen: the readings of the last frame taken, and any move
+    asked for after it."""
+    captures = run.events("capture")
+    if not captures:
+        return ""
+    last = captures[-1]
+    readings = ", ".join(f"{esc(k)} {num(v, 'mm')}"
+                         for k, v in as_dict(last.get("readings_mm")).items())
+    if is_number(last.get("table_deg")):
+        readings += f", table {num(last['table_deg'], 'deg')}"
+    later = run.journal[run.journal.index(last) + 1:]
+    moves = [e for e in later if e.get("event") in ("move", "rotate", "home")]
+    tail = (f"; then {len(moves)} more motion command(s), the last at line "
+            f"{esc(moves[-1].get('line', '?'))}" if moves else "")
+    return (f"<p class=\"muted\">Last frame taken at {readings} (line "
+            f"{esc(last.get('line', '?'))}){tail}.</p>")
 
 
 def _anchor(run: RunData, file: object, line: int) -> str:
@@ -127,8 +163,9 @@ def values_section(run: RunData) -> str:
     values = as_dict(run.result.get("values"))
     if not values:
         return section("values", "Values", "<p class=\"muted\">No value was reported.</p>")
-    rows = [[f"<code>{esc(k)}</code>", entry_html(v)] for k, v in values.items()]
-    return section("values", "Values", table(["name", "value"], rows, css="values"))
+    cells = "".join(f"<div class=\"value\"><code>{esc(k)}</code><span>{entry_html(v)}</span></div>"
+                    for k, v in values.items())
+    return section("values", "Values", f"<div class=\"values\">{cells}</div>")
 
 
 def checks_table(run: RunData) -> str:
@@ -243,7 +280,8 @@ def budgets_section(run: RunData) -> str:
 def program_section(run: RunData) -> str:
     p = run.provenance
     error = run.error or {}
-    check_lines = {c.get("line"): bool(c.get("passed")) for c in run.checks}
+    check_lines = {c["line"]: bool(c.get("passed")) for c in run.checks
+                   if isinstance(c.get("line"), int)}
     files = [(p.get("program_file"), p.get("program_text"))]
     files += [(name, as_dict(f).get("text"))
               for name, f in as_dict(p.get("included_files")).items()]

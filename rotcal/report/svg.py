@@ -95,12 +95,14 @@ class Frame:
         return cls(width, height, Scale(x_range[0], x_range[1], left, width - right),
                    Scale(y_range[0], y_range[1], height - bottom, top))
 
-    def axes(self, x_label: str, y_label: str | None, *, y_ticks: bool = True) -> str:
-        """Grid, ticks with values, and axis titles (each title names its unit)."""
+    def axes(self, x_label: str, y_label: str | None, *, y_ticks: bool = True,
+             x_ticks: list[float] | None = None) -> str:
+        """Grid, ticks with values, and axis titles (each title names its unit); `x_ticks`
+        replaces the automatic round ticks of x."""
         parts = []
         top, bottom = self.y.px1, self.y.px0
         left, right = self.x.px0, self.x.px1
-        xt = nice_ticks(self.x.lo, self.x.hi, max(2, int((right - left) / 90)))
+        xt = x_ticks or nice_ticks(self.x.lo, self.x.hi, max(3, int((right - left) / 80)))
         for v in xt:
             px = self.x(v)
             parts.append(line(px, top, px, bottom, "grid"))

@@ -284,7 +284,11 @@ def measure_edge(
             "of the region?)"
         )
     line, used = _robust_line(first.along, first.across, found.line)
-    sigma_px = math.sqrt(max(float(np.median(first.spread_px[used])) - 1.0 / 6.0, 0.25))
+    spread_px = float(np.median(first.spread_px[used]))
+    if not math.isfinite(spread_px):
+        raise NoEdgeError("no sharp edge: the step's width cannot be measured (far out of "
+                          "focus, or flat?)")
+    sigma_px = math.sqrt(max(spread_px - 1.0 / 6.0, 0.25))
     window = min(FIRST_WINDOW_PX + 4, math.ceil(3.5 * min(sigma_px, 4.0) + 1.5))
     final = _locate(patch, line, window, found.sign, 0.5 * threshold)
     if final.along.size < max(min_points, 2):

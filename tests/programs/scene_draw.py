@@ -145,6 +145,8 @@ def run_program(program: Path, scene: Path, out: Path, store: Path,
     for s in sets:
         argv += ["--set", s]
     code = main(argv)
+    if not (out / "result.json").is_file():  # refused before anything moved (exit 1)
+        return Run(code, {"status": "invalid", "values": {}}, 0)
     result: dict[str, Any] = json.loads((out / "result.json").read_text("utf-8"))
     journal = (out / "journal.jsonl").read_text("utf-8").splitlines()
     captures = sum(1 for line in journal if json.loads(line)["event"] == "capture")

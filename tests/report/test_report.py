@@ -6,6 +6,7 @@ import json
 import re
 import shutil
 from pathlib import Path
+from typing import Any
 
 from rotcal.report import build_report, load_run, write_report
 from rotcal.report.page import CSP
@@ -13,7 +14,7 @@ from tests.report.html_scan import external_references, scan
 from tests.report.records import ABORT_LINE, ABORTING_PROGRAM
 
 
-def _journal(run: Path) -> list[dict[str, object]]:
+def _journal(run: Path) -> list[dict[str, Any]]:
     return [json.loads(line) for line in (run / "journal.jsonl").read_text().splitlines()]
 
 
@@ -66,8 +67,8 @@ def test_aborted_report_shows_the_error_and_the_line(aborted_run: Path) -> None:
     page = scan(write_report(aborted_run).read_text(encoding="utf-8"))
     assert "ABORTED" in page.plain_text
     assert result["error"]["message"] in page.plain_text
-    failing = page.with_class("err")
-    assert len(failing) == 1 and failing[0].attrs["id"] == f"src0-L{ABORT_LINE}"
+    failing = [e.attrs.get("id") for e in page.with_class("err")]
+    assert failing == [None, f"src0-L{ABORT_LINE}"]  # quoted in the error box, and listed
     assert ABORTING_PROGRAM.splitlines()[ABORT_LINE - 1] in page.plain_text
     links = [a.attrs["href"] for a in page.all("a")]
     assert f"#src0-L{ABORT_LINE}" in links
@@ -102,3 +103,16 @@ def test_partial_record_still_reports(aborted_run: Path, tmp_path: Path) -> None
     assert "ABORTED" in page.plain_text
     assert "1 line(s) of journal.jsonl are not JSON objects" in page.plain_text
     assert "the record does not say why" in page.plain_text
+
+
+def test_a_failed_check_turns_the_header_amber(tmp_path: Path) -> None:
+    checks = [{"name": "L_mm", "value": 20.0031, "nominal": 20.0, "lower": 19.998,
+               "upper": 20.002, "unit": "mm", "passed": False, "line": 3},
+              {"name": "W_mm", "value": 10.0, "nominal": 10.0, "lower": 9.99, "upper": 10.01,
+               "unit": "mm", "passed": True, "line": 4}]
+    (tmp_path / "result.json").write_text(json.dumps({"status": "completed", "checks": checks}))
+    page = scan(build_report(load_run(tmp_path)))
+    assert [h.attrs["class"] for h in page.all("header")] == ["failed"]
+    assert "CHECK FAILED" in page.plain_text and "1 of 2 checks out of tolerance" in page.plain_text
+    assert [d.attrs["class"] for d in page.with_class("dot")] == ["dot fail", "dot pass"]
+    assert "+3.100 µm" in page.plain_text  # the deviation, in µm for a ±2 µm zone

@@ -1,0 +1,194 @@
+"""calibrate_axis.mprog (edge centring, yaw corrected) beside calibrate_axis_paper.mprog.
+
+Full resolution (decimation 1), default noise, over N_SCENES drawn scenes inside issue 5's
+acceptance ranges (tests/programs/scene_draw.py: origin ±2 mm of guess in X, Y, Z, no tilt,
+block L 15–25, H 20–40, W 30–50 mm, centre ±3 mm of the axis, yaw ±0.1°). Then the paper's
+verification, verify_gauge_block.mprog (10 lengths of the 80 mm gauge block), after our
+calibration on the first VERIFY_SCENES scenes. Two worker processes; about 12 minutes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+import tempfile
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from multiprocessing import Pool
+from pathlib import Path
+
+import numpy as np
+
+from bench.common import Row, Section
+from tests.programs.scene_draw import (
+    CALIBRATE,
+    CALIBRATE_PAPER,
+    GAUGE_NOMINAL_MM,
+    BlockScene,
+    Run,
+    calibrate,
+    draw_block_scene,
+    verify,
+)
+
+N_SCENES = 50
+VERIFY_SCENES = 3
+DRAW_SEED = 20261213
+WORKERS = 2
+UM_PER_MM = 1000.0
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One program on one scene: its origin error (µm) if it saved a calibration."""
+
+    error_um: tuple[float, float, float] | None
+    machine_time_s: float
+    captures: int
+    failure: str  # empty when it completed with every check passed
+    yaw_error_deg: float | None  # psi estimate − true yaw (ours only)
+
+
+@dataclass(frozen=True)
+class SceneResult:
+    index: int
+    scene: BlockScene
+    ours: Outcome
+    paper: Outcome
+    lengths_mm: tuple[float, ...]  # empty unless this scene was verified
+    verify_failure: str
+
+
+def _outcome(run: Run, scene: BlockScene) -> Outcome:
+    failure = ""
+    if run.exit_code != 0:
+        error = run.result.get("error") or {}
+        failure = (f"exit {run.exit_code}: line {error.get('line')}: {error.get('message')}"
+                   if error else f"exit {run.exit_code}: failed checks {run.failed_checks}")
+    error_um = None
+    if run.result.get("calibration"):
+        (mx, my, mz), (tx, ty, tz) = run.origin_mm, scene.origin_mm
+        error_um = (UM_PER_MM * (mx - tx), UM_PER_MM * (my - ty), UM_PER_MM * (mz - tz))
+    values = run.result.get("values", {})
+    yaw = values["psi_deg"]["value"] - scene.yaw_deg if "psi_deg" in values else None
+    return Outcome(error_um, run.machine_time_s, run.captures, failure, yaw)
+
+
+def _scene(index: int) -> BlockScene:
+    rng = np.random.default_rng([DRAW_SEED, index])
+    return draw_block_scene(lambda lo, hi: float(rng.uniform(lo, hi)), seed=1000 + index)
+
+
+def _one(index: int) -> SceneResult:
+    scene = _scene(index)
+    with tempfile.TemporaryDirectory(prefix="bench_cal_") as tmp, \
+            contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        work = Path(tmp)
+        ours_run = calibrate(CALIBRATE, scene, work)
+        ours = _outcome(ours_run, scene)
+        lengths: tuple[float, ...] = ()
+        verify_failure = ""
+        if index < VERIFY_SCENES and ours.error_um is not None:
+            check = verify(scene, work, seed=5000 + index)
+            lengths = tuple(float(v) for v in check.result["values"].get("lengths", {})
+                            .get("value", []))
+            if check.exit_code != 0:
+                verify_failure = f"exit {check.exit_code}: {check.result.get('error')}"
+        paper = _outcome(calibrate(CALIBRATE_PAPER, scene, work), scene)
+    return SceneResult(index, scene, ours, paper, lengths, verify_failure)
+
+
+def _rms(xs: list[float]) -> float:
+    return math.sqrt(sum(x * x for x in xs) / len(xs)) if xs else math.nan
+
+
+def _mean(xs: Sequence[float]) -> float:
+    return sum(xs) / len(xs) if xs else math.nan
+
+
+def _max_abs(xs: list[float]) -> float:
+    return max((abs(x) for x in xs), default=math.nan)
+
+
+def _describe(r: SceneResult) -> str:
+    s = r.scene
+    return (f"scene {r.index} (seed {s.seed}): origin {tuple(round(v, 4) for v in s.origin_mm)}"
+            f" mm, L {s.thickness_mm:.3f} W {s.width_mm:.3f} H {s.height_mm:.3f} mm, "
+            f"position ({s.position_mm[0]:.3f}, {s.position_mm[1]:.3f}) mm, "
+            f"yaw {s.yaw_deg:.4f}°")
+
+
+def _origin_section(results: list[SceneResult]) -> Section:
+    section = Section(f"Axis calibration over {len(results)} drawn scenes (full resolution)")
+    ours = [r.ours for r in results if r.ours.error_um is not None]
+    paper = [r.paper for r in results if r.paper.error_um is not None]
+    ours_ok = sum(1 for r in results if not r.ours.failure)
+    paper_ok = sum(1 for r in results if not r.paper.failure)
+    section.rows.append(Row("scenes calibrated, every check passed", ours_ok, "scenes",
+                            paper_ok, f"all {len(results)}", ours_ok == len(results)))
+    for axis, name in enumerate(("X0", "Y0", "Z0")):
+        o = [x.error_um[axis] for x in ours if x.error_um is not None]
+        p = [x.error_um[axis] for x in paper if x.error_um is not None]
+        section.rows.append(Row(f"{name} error, RMS", _rms(o), "µm", _rms(p), "< 1 µm",
+                                _rms(o) < 1.0))
+        section.rows.append(Row(f"{name} error, max |·|", _max_abs(o), "µm", _max_abs(p)))
+        section.rows.append(Row(f"{name} error, mean (bias)", _mean(o), "µm",
+                                _mean(p)))
+    times_o = [x.machine_time_s for x in ours]
+    times_p = [x.machine_time_s for x in paper]
+    section.rows.append(Row("machine time per calibration, mean", _mean(times_o), "s",
+                            _mean(times_p), "< 60 s", _mean(times_o) < 60))
+    slowest_o, slowest_p = max(times_o, default=math.nan), max(times_p, default=math.nan)
+    section.rows.append(Row("machine time per calibration, max", slowest_o, "s", slowest_p,
+                            "< 60 s", slowest_o < 60))
+    section.rows.append(Row("captures per calibration, mean",
+                            _mean([x.captures for x in ours]), "captures",
+                            _mean([x.captures for x in paper])))
+    yaw = [x.yaw_error_deg * 3600 for x in ours if x.yaw_error_deg is not None]
+    section.rows.append(Row("yaw estimate ψ − true yaw, RMS", _rms(yaw), "arcsec",
+                            note="ours only; L·sin(δψ)/2 is its effect on Y0"))
+    section.notes.append("Baseline: calibrate_axis_paper.mprog (paper-literal: one focus per "
+                         "face, edges measured where the seek leaves them, yaw not corrected). "
+                         "Error statistics over the runs that saved a calibration.")
+    for r in results:
+        for label, outcome in (("ours", r.ours), ("paper", r.paper)):
+            if outcome.failure:
+                section.notes.append(f"{label} failed on {_describe(r)}: {outcome.failure}")
+    return section
+
+
+def _verify_section(results: list[SceneResult]) -> Section:
+    verified = [r for r in results if r.lengths_mm]
+    section = Section(f"Verification: verify_gauge_block.mprog after calibrate_axis.mprog "
+                      f"({len(verified)} scenes × 10 lengths, full resolution)")
+    errors_um = [UM_PER_MM * (x - GAUGE_NOMINAL_MM) for r in verified for x in r.lengths_mm]
+    stdevs_um = [UM_PER_MM * float(np.std(r.lengths_mm, ddof=1)) for r in verified]
+    worst = _max_abs(errors_um)
+    section.rows.append(Row("length error, max |·|", worst, "µm", 10.0, "within ±2 µm",
+                            worst <= 2.0, note="baseline: the paper's Table 1 (±10 µm)"))
+    section.rows.append(Row("length error, mean", _mean(errors_um), "µm", 1.6,
+                            note="baseline: the paper's 80.0016 mm"))
+    worst_stdev = max(stdevs_um, default=math.nan)
+    section.rows.append(Row("stdev of 10 lengths (n − 1), worst scene", worst_stdev, "µm",
+                            6.72, "< 1 µm", worst_stdev < 1.0,
+                            note="baseline: the paper's Table 1, n − 1"))
+    for r in verified:
+        section.notes.append(f"{_describe(r)}: lengths − 80 mm (µm) "
+                             + ", ".join(f"{UM_PER_MM * (x - GAUGE_NOMINAL_MM):+.2f}"
+                                         for x in r.lengths_mm)
+                             + (f"; {r.verify_failure}" if r.verify_failure else ""))
+    for r in results[:VERIFY_SCENES]:
+        if not r.lengths_mm:
+            why = r.verify_failure or "the calibration failed"
+            section.notes.append(f"not verified: {_describe(r)}: {why}")
+    return section
+
+
+def run() -> list[Section]:
+    with Pool(WORKERS) as pool:
+        results = sorted(pool.map(_one, range(N_SCENES), chunksize=1), key=lambda r: r.index)
+    raw = Path(tempfile.gettempdir()) / "bench_calibration_raw.json"
+    raw.write_text(json.dumps([asdict(r) for r in results], indent=1), encoding="utf-8")
+    return [_origin_section(results), _verify_section(results)]
