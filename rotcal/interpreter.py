@@ -125,6 +125,7 @@ class Interpreter:
         self.scopes: list[_Scope] = [_Scope()]
         self.locked: dict[str, ast.Span] = {}
         self.last_frame: Frame | None = None
+        self.last_image: str | None = None  # where the last frame was saved, if it was
         self.current: ast.Stmt | None = None
         self.evaluate = Evaluator(self._lookup, self)
         self._started = time.monotonic()
@@ -300,6 +301,7 @@ class Interpreter:
         frame = self.machine.camera.capture()
         self.last_frame = frame
         image = self.record.save_image(frame.pixels) if save else None
+        self.last_image = image
         self.record.journal("capture", line=span.line, image=image,
                             readings_mm=dict(frame.readings_mm), table_deg=frame.table_deg)
         return frame
@@ -540,7 +542,9 @@ class Interpreter:
             except VisionError as exc:
                 raise RunError(f"seek: {exc}", node.span) from None
             if found is not None:
-                self.record.save_image(frame.pixels)
+                self.last_image = self.record.save_image(frame.pixels)
+                self.record.journal("seek_found", line=node.span.line, image=self.last_image,
+                                    steps=steps)
                 return self._edge_value(found, node.span)
             steps += 1
             if steps * abs(step) > travel + 1e-9 or steps > MAX_SEEK_STEPS:
@@ -558,7 +562,8 @@ class Interpreter:
             "points": Quantity(float(m.points_used)),
             "polarity": m.polarity,
         }
-        self.record.journal("edge", line=span.line, orientation=m.orientation,
+        self.record.journal("edge", line=span.line, image=self.last_image,
+                            orientation=m.orientation,
                             offset_px=m.offset_px, angle_deg=m.angle_deg, contrast=m.contrast,
                             residual_px=m.residual_px, points_used=m.points_used,
                             points_found=m.points_found, polarity=m.polarity)

@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from functools import cache
 from importlib import resources
-from typing import Any, NoReturn
+from typing import Any, NoReturn, cast
 
 import lark
 from lark import Token, Transformer
@@ -217,7 +217,7 @@ class _FastLalr:
                 if type(action) is str:
                     states[-1] = gotos[states[-2]][action]
                 else:
-                    size, callback, name = action
+                    size, callback, name = cast(_Reduce, action)
                     children = values[-size:] if size else []
                     if size:
                         del states[-size:]

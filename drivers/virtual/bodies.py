@@ -143,17 +143,20 @@ def _strip(poly: pg.Polygon, gradient: Vec, lo: float, hi: float) -> pg.Polygon:
 
 
 def blended_patches(whole: pg.Polygon, levels: list[float], focus_x: float, shade: Shader,
-                    defocus_px: Callable[[Vec, Vec], Vec],
-                    support: Callable[[float, float], list[pg.Polygon]]) -> list[Patch]:
+                    defocus: Callable[[Roi], Vec],
+                    support: Callable[[float, float], list[pg.Polygon]],
+                    share: Shader | None = None) -> list[Patch]:
     """Patches of a surface whose defocus varies: one per blur level, with hat weights.
 
     Level i is blurred as at `levels[i]` and weighted by the hat that is 1 there and falls
     to 0 at its neighbours, so the weights add up to 1 everywhere on the surface and no
-    seam shows between levels. `defocus_px(u, v)` is the surface's defocus at pixels and
-    `support(lo, hi)` the convex pieces of it whose defocus lies in lo..hi.
+    seam shows between levels. `defocus(roi)` is the surface's defocus (mm) at the ROI's
+    pixels, `support(lo, hi)` the convex pieces of it whose defocus lies in lo..hi (more is
+    harmless: the weight is 0 there), and `share(roi)`, if given, the pixels that belong to
+    this surface (1) rather than to another surface of the same body (0).
     """
     if len(levels) == 1:
-        return [Patch(whole, focus_x + levels[0], shade)]
+        return [Patch(whole, focus_x + levels[0], shade, share)]
     out: list[Patch] = []
     for i, level in enumerate(levels):
         lo = levels[i - 1] if i > 0 else -math.inf
@@ -162,9 +165,11 @@ def blended_patches(whole: pg.Polygon, levels: list[float], focus_x: float, shad
         hat[i] = 1.0
 
         def weight(roi: Roi, hat: Vec = hat) -> Image:
-            u, v = _roi_grid(roi)
-            d = np.broadcast_to(defocus_px(u, v), roi.shape)
-            return np.interp(d.ravel(), levels, hat).astype(np.float32).reshape(roi.shape)
+            d = np.broadcast_to(defocus(roi), roi.shape)
+            w = np.interp(d.ravel(), levels, hat).astype(np.float32).reshape(roi.shape)
+            if share is not None:
+                w *= share(roi)
+            return w
 
         out += [Patch(p, focus_x + level, shade, weight)
                 for p in support(lo, hi) if not pg.is_empty(p)]
@@ -252,10 +257,17 @@ class ConvexPolyhedron:
             return _textured(base, material, roi,
                              lambda t: _warp_texture(t, m, rows, cols, half_grid))
 
-        return blended_patches(
-            poly, levels, focus_x, shade,
-            lambda u, v: gradient[0] * u + gradient[1] * v + gradient[2],
-            lambda lo, hi: [_strip(poly, gradient, lo, hi)])
+        return blended_patches(poly, levels, focus_x, shade, _affine_defocus(gradient),
+                               lambda lo, hi: [_strip(poly, gradient, lo, hi)])
+
+
+def _affine_defocus(gradient: Vec) -> Callable[[Roi], Vec]:
+    """Defocus = gradient · (u, v, 1) over an ROI: a plane's."""
+    def defocus(roi: Roi) -> Vec:
+        u, v = _roi_grid(roi)
+        out: Vec = gradient[0] * u + gradient[1] * v + gradient[2]
+        return out
+    return defocus
 
 
 def _perpendicular_frame(axis: Vec) -> tuple[Vec, Vec]:
