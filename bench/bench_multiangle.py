@@ -62,6 +62,7 @@ def run() -> list[Section]:
     rng = np.random.default_rng(20261213)
     origin_err: list[list[float]] = []
     tilt_err: list[float] = []
+    tilt_x_err: list[float] = []
     tilt_y_err: list[float] = []
     k_err: list[float] = []
     roll_err: list[float] = []
@@ -89,6 +90,7 @@ def run() -> list[Section]:
                                         - truth.world.axis.origin_mm) * 1e3))
                 d, t = np.array(cal["direction"]), truth.world.axis.direction
                 tilt_err.append(math.degrees(math.acos(min(1.0, float(d @ t)))) * 3600)
+                tilt_x_err.append(math.degrees(float(d[0] - t[0])) * 3600)
                 tilt_y_err.append(math.degrees(float(d[1] - t[1])) * 3600)
                 times["multi"].append(result["provenance"]["machine_time_s"])
                 captures["multi"].append(_captures(result, out))
@@ -114,6 +116,7 @@ def run() -> list[Section]:
     rows += [
         Row("multi-angle tilt error RMS", _rms(tilt_err), "arcsec", target="under 10″ RMS",
             met=_rms(tilt_err) < 10),
+        Row("multi-angle tilt error, X component only, RMS", _rms(tilt_x_err), "arcsec"),
         Row("multi-angle tilt error, Y component only, RMS", _rms(tilt_y_err), "arcsec"),
         Row("pixel size error RMS", _rms(k_err), "%", target="within 0.01 %",
             met=max((abs(v) for v in k_err), default=1) < 0.01),
@@ -129,5 +132,6 @@ def run() -> list[Section]:
     return [Section(f"Multi-angle axis and pixel-size calibration ({SCENES} drawn scenes, "
                     f"{DECIMATION}× decimated, 8 angles)", rows, notes=[
         "origin within ±1 mm of guess, tilt up to 0.05°, seeds drawn; the programs unchanged",
-        "X0 and the tilt's X component come from focus on the pin's curved front",
+        "X0 and the tilt's X component come from focus on the pin's curved front "
+        "(corrected for the focus band's mean depth h²/6r, lib/pins.mprog)",
     ])]

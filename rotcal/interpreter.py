@@ -205,6 +205,10 @@ class Interpreter:
         raise RunError(f"'{name.id}' has no value here (it is set on a path not taken)",
                        name.span)
 
+    def _log(self, event: str, span: ast.Span, **fields: Any) -> None:
+        """A journal line for something done at `span` (its file and line)."""
+        self.record.journal(event, file=span.file, line=span.line, **fields)
+
     def _set(self, name: str, value: Value) -> None:
         self.scopes[-1].variables[name] = value
 
@@ -215,7 +219,7 @@ class Interpreter:
                            node.span)
         self.scopes.append(_Scope(dict(zip(procedure.params, args, strict=True))))
         caller = self.current
-        self.record.journal("call", procedure=node.func, line=node.span.line)
+        self._log("call", node.span, procedure=node.func)
         try:
             self._block(procedure.body)
         except _Return as ret:
@@ -255,7 +259,7 @@ class Interpreter:
             if axis in self.locked:
                 raise RunError(f"axis {axis} is locked (since line {self.locked[axis].line})",
                                span)
-        self.record.journal("move", line=span.line, targets_mm=dict(targets_mm))
+        self._log("move", span, targets_mm=dict(targets_mm))
         self.machine.axes.move_to(targets_mm)
 
     def _move(self, s: ast.Move) -> None:
@@ -274,14 +278,14 @@ class Interpreter:
         angle = math.degrees(q.value)
         if s.mode == "by":
             angle += self.machine.table.read_angle()
-        self.record.journal("rotate", line=s.span.line, target_deg=angle)
+        self._log("rotate", s.span, target_deg=angle)
         self.machine.table.rotate_to(angle)
 
     def _home(self, s: ast.Home) -> None:
         if self.locked:
             axes = ", ".join(sorted(self.locked))
             raise RunError(f"cannot home while {axes} is locked", s.span)
-        self.record.journal("home", line=s.span.line)
+        self._log("home", s.span)
         self.machine.axes.home()
         self.machine.table.home()
 
@@ -289,20 +293,20 @@ class Interpreter:
         for axis in s.axes:
             self.machine.axes.lock(axis)
             self.locked[axis] = s.span
-        self.record.journal("lock", line=s.span.line, axes=list(s.axes))
+        self._log("lock", s.span, axes=list(s.axes))
 
     def _unlock(self, s: ast.Unlock) -> None:
         for axis in s.axes:
             self.machine.axes.unlock(axis)
             self.locked.pop(axis, None)
-        self.record.journal("unlock", line=s.span.line, axes=list(s.axes))
+        self._log("unlock", s.span, axes=list(s.axes))
 
     def grab(self, span: ast.Span, save: bool) -> Frame:
         frame = self.machine.camera.capture()
         self.last_frame = frame
         image = self.record.save_image(frame.pixels) if save else None
         self.last_image = image
-        self.record.journal("capture", line=span.line, image=image,
+        self._log("capture", span, image=image,
                             readings_mm=dict(frame.readings_mm), table_deg=frame.table_deg)
         return frame
 
@@ -333,7 +337,7 @@ class Interpreter:
         for name in s.names:
             value = self._lookup(ast.Name(id=name, span=s.span))
             self.record.report(name, value)
-            self.record.journal("report", line=s.span.line, name=name,
+            self._log("report", s.span, name=name,
                                 **self.record.values[name])
 
     def _record_check(self, s: ast.Stmt, name: str, nominal: Quantity | None, low: Quantity,
@@ -353,7 +357,7 @@ class Interpreter:
             lower=show(low), upper=show(high), unit=unit,
             passed=low.value <= value.value <= high.value, line=s.span.line)
         self.record.check(entry)
-        self.record.journal("check", **entry.to_json())
+        self._log("check", s.span, **{k: v for k, v in entry.to_json().items() if k != "line"})
 
     def _check_within(self, s: ast.CheckWithin) -> None:
         nominal = self.evaluate.quantity(s.nominal, "a nominal value")
@@ -396,7 +400,7 @@ class Interpreter:
             calibration["store"] = {"path": str(getattr(self.store, "path", "")),
                                     "id": saved.id, "saved_at": saved.saved_at}
         self.record.calibration = calibration
-        self.record.journal("save_calibration", line=s.span.line, calibration=calibration)
+        self._log("save_calibration", s.span, calibration=calibration)
 
     def _budget(self, s: ast.Budget) -> None:
         components: list[uncertainty.Component] = []
@@ -443,7 +447,7 @@ class Interpreter:
         self._set(s.name, Record("budget", fields))
         table = budget_table(s.name, s.description, components, inputs, output, combined, mc)
         self.record.budgets.append(table)
-        self.record.journal("budget", line=s.span.line, **table)
+        self._log("budget", s.span, **table)
 
     def call_runtime(self, node: ast.Call, args: list[Value]) -> Value:
         """`calibration()`: the latest calibration, one program's latest, or a numbered one."""
@@ -458,7 +462,7 @@ class Interpreter:
                 stored = self.store.get(whole_number(args[0], "a calibration number"))
         except StoreError as exc:
             raise RunError(str(exc), node.span) from None
-        self.record.journal("use_calibration", line=node.span.line, id=stored.id,
+        self._log("use_calibration", node.span, id=stored.id,
                             program=stored.program, saved_at=stored.saved_at)
         self.record.provenance.setdefault("calibrations_used", []).append(
             {"id": stored.id, "program": stored.program, "saved_at": stored.saved_at,
@@ -500,8 +504,7 @@ class Interpreter:
         except VisionError as exc:
             raise RunError(f"focus along {node.axis}: {exc}", node.span) from None
         best = self.machine.axes.read(node.axis)
-        self.record.journal(
-            "focus", line=node.span.line, axis=node.axis, lower_mm=lower, upper_mm=upper,
+        self._log("focus", node.span, axis=node.axis, lower_mm=lower, upper_mm=upper,
             best_mm=result.best_position_mm, reading_mm=best, captures=result.captures,
             model=result.model,
             samples=[[s.position_mm, s.measure] for s in result.samples])
@@ -543,7 +546,7 @@ class Interpreter:
                 raise RunError(f"seek: {exc}", node.span) from None
             if found is not None:
                 self.last_image = self.record.save_image(frame.pixels)
-                self.record.journal("seek_found", line=node.span.line, image=self.last_image,
+                self._log("seek_found", node.span, image=self.last_image,
                                     steps=steps)
                 return self._edge_value(found, node.span)
             steps += 1
@@ -562,7 +565,7 @@ class Interpreter:
             "points": Quantity(float(m.points_used)),
             "polarity": m.polarity,
         }
-        self.record.journal("edge", line=span.line, image=self.last_image,
+        self._log("edge", span, image=self.last_image,
                             orientation=m.orientation,
                             offset_px=m.offset_px, angle_deg=m.angle_deg, contrast=m.contrast,
                             residual_px=m.residual_px, points_used=m.points_used,

@@ -4,6 +4,10 @@ The grammar is data (`grammar/mprog.lark`), parsed LALR(1) with `strict=True`. T
 built while parsing (lark's inline transformer), and nesting is bounded, so no input — binary
 bytes, a BOM, CRLF, 10,000 parentheses, a 10 MB line — can exhaust the stack or escape as
 anything but the syntax error.
+
+For speed (a 10,000-line program in well under a second) a leaner loop over lark's own
+parse table, lexers and callbacks (`_FastLalr`) builds the tree; lark's parser runs only
+when that loop meets an error, so every message is lark's as before.
 """
 
 from __future__ import annotations
@@ -14,7 +18,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from functools import cache
 from importlib import resources
-from typing import Any, NoReturn, cast
+from typing import Any, NoReturn, TypeVar, cast
 
 import lark
 from lark import Token, Transformer
@@ -24,6 +28,7 @@ from lark.exceptions import (
     UnexpectedInput,
     UnexpectedToken,
 )
+from lark.lexer import UnlessCallback
 from lark.parse_tree_builder import ExpandSingleChild
 from lark.parsers.lalr_analysis import Shift
 
@@ -106,8 +111,9 @@ def parse(text: str | bytes, file: str = "<text>") -> ast.Program:
 def _gc_paused() -> Iterator[None]:
     """Hold the cyclic garbage collector while a tree is built.
 
-    Building allocates tens of thousands of nodes that all stay alive; each collection
-    would walk the growing tree again, which costs about a third of the parse.
+    Building allocates tens of thousands of nodes that all stay alive; the collections
+    their allocation triggers would walk the growing tree again and again (about a third
+    of the parse). Paused, the collector meets the finished tree once per generation.
     """
     enabled = gc.isenabled()
     gc.disable()
@@ -160,13 +166,14 @@ class _FastLalr:
                 else:
                     actions[str(symbol)] = (len(arg.expansion), callbacks[arg],
                                             str(arg.origin.name))
-        self.lexers: dict[int, tuple[Any, dict[str, str], frozenset[str], frozenset[str]]] = {}
+        self.lexers: dict[int, tuple[Any, dict[str, dict[str, str]], frozenset[str],
+                                     frozenset[str]]] = {}
         for state, lexer in frontend.lexer.lexers.items():
-            (regex,) = lexer.scanner._mres
-            keywords: dict[str, str] = {}
+            (regex,) = lexer.scanner._mres  # one expression (Python has no group limit)
+            keywords = {}  # NAME → {"program": "PROGRAM", ...}: lark's UnlessCallback
             for kind, unless in lexer.callback.items():
-                assert kind == "NAME", kind  # only NAME hides keywords in this grammar
-                keywords = {t.pattern.value: t.name for t in unless.scanner.terminals}
+                assert isinstance(unless, UnlessCallback), unless
+                keywords[kind] = {t.pattern.value: t.name for t in unless.scanner.terminals}
             self.lexers[state] = (regex.match, keywords, lexer.ignore_types,
                                   lexer.newline_types)
 
@@ -189,7 +196,8 @@ class _FastLalr:
                 end: int = m.end()
                 if kind not in ignore:
                     token = make(Token, value)
-                    token.type = keywords.get(value, kind) if kind == "NAME" else kind
+                    retype = keywords.get(kind)
+                    token.type = kind if retype is None else retype.get(value, kind)
                     token.value = value
                     token.start_pos = pos
                     token.line = line
@@ -399,6 +407,45 @@ def _edges(child: Any) -> tuple[tuple[int, int], tuple[int, int]] | None:
     return None
 
 
+_N = TypeVar("_N", bound=ast.Node | ast.Span)
+_LAYOUTS: dict[type, tuple[tuple[str, ...], dict[str, Any]]] = {}
+"""Per node class: its field names in declaration order, and the defaults of the optional."""
+_FIELDS_SETS: dict[tuple[type, tuple[str, ...]], set[str]] = {}
+
+
+def _new(cls: type[_N], **given: Any) -> _N:
+    """`cls(**given)` without pydantic's validation, for values the parser already made
+    of the right types (plain `str`, `float`, tuples of nodes).
+
+    The instance holds what validation would give it: every field in declaration order,
+    defaults filled in, `model_fields_set` the given names. That set is shared by every
+    node made with the same names (a frozen model never changes it; `model_copy` copies
+    it first), which keeps two objects per node away from the garbage collector.
+    """
+    layout = _LAYOUTS.get(cls)
+    if layout is None:
+        fields = cls.model_fields
+        assert not any(f.default_factory for f in fields.values())  # defaults are shared
+        layout = _LAYOUTS[cls] = (tuple(fields), {n: f.default for n, f in fields.items()
+                                                  if not f.is_required()})
+    names, defaults = layout
+    key = (cls, tuple(given))
+    fields_set = _FIELDS_SETS.get(key)
+    if fields_set is None:
+        fields_set = _FIELDS_SETS[key] = set(given)
+    if len(given) != len(names):
+        given = {**defaults, **given}
+    node = object.__new__(cls)
+    _set_attribute(node, "__dict__", {name: given[name] for name in names})
+    _set_attribute(node, "__pydantic_fields_set__", fields_set)
+    _set_attribute(node, "__pydantic_extra__", None)
+    _set_attribute(node, "__pydantic_private__", None)
+    return node
+
+
+_set_attribute = object.__setattr__
+
+
 def _split(children: list[Any]) -> tuple[ast.Span, list[Any]]:
     """The span covering all children, and the children with punctuation dropped.
 
@@ -432,10 +479,10 @@ def _split(children: list[Any]) -> tuple[ast.Span, list[Any]]:
             end = edges[1]
             break
     if start is not None and end is not None:
-        span = ast.Span(file=_ToAst.file, line=start[0], column=start[1],
-                        end_line=end[0], end_column=end[1])
+        span = _new(ast.Span, file=_ToAst.file, line=start[0], column=start[1],
+                    end_line=end[0], end_column=end[1])
     else:
-        span = ast.Span(file=_ToAst.file)
+        span = _new(ast.Span, file=_ToAst.file)
     kept = [c for c in children if not isinstance(c, Token) or c.type in _KEPT_TERMINALS]
     return span, kept
 
@@ -493,7 +540,7 @@ class _ToAst(Transformer[Token, Any]):
     # --- structure
     def start(self, children: list[Any]) -> ast.Program:
         span, c = _split(children)
-        return ast.Program(statements=tuple(c), span=span)
+        return _new(ast.Program, statements=tuple(c), span=span)
 
     def block(self, children: list[Any]) -> tuple[ast.Stmt, ...]:
         return tuple(_split(children)[1])
@@ -509,43 +556,43 @@ class _ToAst(Transformer[Token, Any]):
 
     def program_header(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return ast.ProgramHeader(name=_unquote(c[0]), span=span)
+        return _new(ast.ProgramHeader, name=_unquote(c[0]), span=span)
 
     def param_decl(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
         description = None if c[2] is None else _unquote(c[2])
-        return ast.Param(name=_text(c[0]), default=c[1], description=description, span=span)
+        return _new(ast.Param, name=_text(c[0]), default=c[1], description=description, span=span)
 
     def include(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return ast.Include(path=_unquote(c[0]), span=span)
+        return _new(ast.Include, path=_unquote(c[0]), span=span)
 
     def procedure(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        node = ast.Procedure(name=_text(c[0]), params=c[1] or (), body=c[2], span=span)
+        node = _new(ast.Procedure, name=_text(c[0]), params=c[1] or (), body=c[2], span=span)
         return self._block(node, [c[2]])
 
     def return_stmt(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return ast.Return(value=c[0] if c else None, span=span)
+        return _new(ast.Return, value=c[0] if c else None, span=span)
 
     def assignment(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return ast.Assign(name=_text(c[0]), value=c[1], span=span)
+        return _new(ast.Assign, name=_text(c[0]), value=c[1], span=span)
 
     def append(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return ast.Append(name=_text(c[0]), value=c[1], span=span)
+        return _new(ast.Append, name=_text(c[0]), value=c[1], span=span)
 
     # --- motion
     def move(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return ast.Move(targets=tuple(c), span=span)
+        return _new(ast.Move, targets=tuple(c), span=span)
 
     def _move_target(self, mode: str, children: list[Any]) -> ast.MoveTarget:
         span, c = _split(children)
-        return ast.MoveTarget(axis=_text(c[0]), mode=mode, value=c[1],
-                              span=span)
+        return _new(ast.MoveTarget, axis=_text(c[0]), mode=mode, value=c[1],
+                    span=span)
 
     def move_to(self, children: list[Any]) -> ast.MoveTarget:
         return self._move_target("to", children)
@@ -555,35 +602,35 @@ class _ToAst(Transformer[Token, Any]):
 
     def rotate_to(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return ast.Rotate(mode="to", value=c[0], span=span)
+        return _new(ast.Rotate, mode="to", value=c[0], span=span)
 
     def rotate_by(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return ast.Rotate(mode="by", value=c[0], span=span)
+        return _new(ast.Rotate, mode="by", value=c[0], span=span)
 
     def home(self, children: list[Any]) -> ast.Stmt:
-        return ast.Home(span=_split(children)[0])
+        return _new(ast.Home, span=_split(children)[0])
 
     def lock(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return ast.Lock(axes=c[0], span=span)
+        return _new(ast.Lock, axes=c[0], span=span)
 
     def unlock(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return ast.Unlock(axes=c[0], span=span)
+        return _new(ast.Unlock, axes=c[0], span=span)
 
     # --- vision
     def capture(self, children: list[Any]) -> ast.Stmt:
-        return ast.Capture(span=_split(children)[0])
+        return _new(ast.Capture, span=_split(children)[0])
 
     def action_stmt(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return ast.ExprStmt(value=c[0], span=span)
+        return _new(ast.ExprStmt, value=c[0], span=span)
 
     def focus(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
-        node = ast.Focus(axis=_text(c[0]), within=c[1], region=c[2],
-                         span=span)
+        node = _new(ast.Focus, axis=_text(c[0]), within=c[1], region=c[2],
+                    span=span)
         within = c[1]
         parts = [within.half_width] if isinstance(within, ast.AroundHere) else [within.low,
                                                                                within.high]
@@ -591,22 +638,22 @@ class _ToAst(Transformer[Token, Any]):
 
     def around_here(self, children: list[Any]) -> ast.AroundHere:
         span, c = _split(children)
-        return ast.AroundHere(half_width=c[1], span=span)
+        return _new(ast.AroundHere, half_width=c[1], span=span)
 
     def between(self, children: list[Any]) -> ast.Between:
         span, c = _split(children)
-        return ast.Between(low=c[0], high=c[1], span=span)
+        return _new(ast.Between, low=c[0], high=c[1], span=span)
 
     def edge(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
-        node = ast.Edge(orientation=_text(c[0]), polarity=c[1],
-                        region=c[2], span=span)
+        node = _new(ast.Edge, orientation=_text(c[0]), polarity=c[1],
+                    region=c[2], span=span)
         return self._expr(node, c[2:])
 
     def seek(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
-        node = ast.Seek(axis=_text(c[0]), step=c[1], orientation=_text(c[2]),
-                        polarity=c[3], travel=c[4], span=span)
+        node = _new(ast.Seek, axis=_text(c[0]), step=c[1], orientation=_text(c[2]),
+                    polarity=c[3], travel=c[4], span=span)
         return self._expr(node, [c[1], c[4]])
 
     def polarity(self, children: list[Any]) -> str:
@@ -619,32 +666,32 @@ class _ToAst(Transformer[Token, Any]):
     def call_stmt(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
         args = c[1] or ()
-        call = self._expr(ast.Call(func=_text(c[0]), args=args, span=span), [args])
-        return ast.ExprStmt(value=call, span=span)
+        call = self._expr(_new(ast.Call, func=_text(c[0]), args=args, span=span), [args])
+        return _new(ast.ExprStmt, value=call, span=span)
 
     def repeat(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return self._block(ast.Repeat(count=c[0], var=c[1], body=c[2], span=span), [c[2]])
+        return self._block(_new(ast.Repeat, count=c[0], var=c[1], body=c[2], span=span), [c[2]])
 
     def loop_var(self, children: list[Any]) -> str:
         return _text(_split(children)[1][0])
 
     def for_loop(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        node = ast.For(var=_text(c[0]), iterable=c[1], body=c[2], span=span)
+        node = _new(ast.For, var=_text(c[0]), iterable=c[1], body=c[2], span=span)
         return self._block(node, [c[2]])
 
     def if_stmt(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        first = ast.Branch(condition=c[0], body=c[1], span=span)
+        first = _new(ast.Branch, condition=c[0], body=c[1], span=span)
         elifs: list[ast.Branch] = list(c[2:-1])
         orelse = c[-1]
-        node = ast.If(branches=(first, *elifs), orelse=orelse, span=span)
+        node = _new(ast.If, branches=(first, *elifs), orelse=orelse, span=span)
         return self._block(node, [c[1], *[b.body for b in elifs], orelse or ()])
 
     def elif_clause(self, children: list[Any]) -> ast.Branch:
         span, c = _split(children)
-        return ast.Branch(condition=c[0], body=c[1], span=span)
+        return _new(ast.Branch, condition=c[0], body=c[1], span=span)
 
     def else_clause(self, children: list[Any]) -> tuple[ast.Stmt, ...]:
         return _split(children)[1][0]  # type: ignore[no-any-return]
@@ -652,27 +699,27 @@ class _ToAst(Transformer[Token, Any]):
     # --- results
     def report(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return ast.Report(names=c[0], span=span)
+        return _new(ast.Report, names=c[0], span=span)
 
     def check_within(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return ast.CheckWithin(name=_text(c[0]), nominal=c[1], tolerance=c[3], span=span)
+        return _new(ast.CheckWithin, name=_text(c[0]), nominal=c[1], tolerance=c[3], span=span)
 
     def check_between(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return ast.CheckBetween(name=_text(c[0]), low=c[1], high=c[2], span=span)
+        return _new(ast.CheckBetween, name=_text(c[0]), low=c[1], high=c[2], span=span)
 
     def assert_stmt(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return ast.Assert(condition=c[0], message=_unquote(c[1]), span=span)
+        return _new(ast.Assert, condition=c[0], message=_unquote(c[1]), span=span)
 
     def save(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return ast.SaveCalibration(items=tuple(c), span=span)
+        return _new(ast.SaveCalibration, items=tuple(c), span=span)
 
     def save_item(self, children: list[Any]) -> ast.SaveItem:
         span, c = _split(children)
-        return ast.SaveItem(name=_text(c[0]), value=c[1], span=span)
+        return _new(ast.SaveItem, name=_text(c[0]), value=c[1], span=span)
 
     # --- uncertainty budgets
     def budget(self, children: list[Any]) -> ast.Stmt:
@@ -689,14 +736,14 @@ class _ToAst(Transformer[Token, Any]):
             settings[key] = values
         trials, seed = settings.get("monte carlo", (None, None))
         description = None if c[1] is None else _unquote(c[1])
-        return ast.Budget(name=_text(c[0]), description=description,
-                          components=tuple(components), coverage=settings.get("coverage"),
-                          trials=trials, seed=seed, span=span)
+        return _new(ast.Budget, name=_text(c[0]), description=description,
+                    components=tuple(components), coverage=settings.get("coverage"),
+                    trials=trials, seed=seed, span=span)
 
     def _component(self, kind: str, children: list[Any]) -> ast.BudgetComponent:
         span, c = _split(children)
-        return ast.BudgetComponent(name=_text(c[0]), kind=kind, method=_text(c[1]),
-                                   value=c[2], sensitivity=c[3], span=span)
+        return _new(ast.BudgetComponent, name=_text(c[0]), kind=kind, method=_text(c[1]),
+                    value=c[2], sensitivity=c[3], span=span)
 
     def type_a(self, children: list[Any]) -> ast.BudgetComponent:
         return self._component("A", children)
@@ -718,7 +765,7 @@ class _ToAst(Transformer[Token, Any]):
     def _binary(self, op: str, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
         left, right = c[0], c[-1]
-        node = ast.Binary(op=op, left=left, right=right, span=span)
+        node = _new(ast.Binary, op=op, left=left, right=right, span=span)
         return self._expr(node, [left, right])
 
     def or_op(self, children: list[Any]) -> ast.Expr:
@@ -747,7 +794,7 @@ class _ToAst(Transformer[Token, Any]):
 
     def _unary(self, op: str, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
-        node = ast.Unary(op=op, operand=c[0], span=span)
+        node = _new(ast.Unary, op=op, operand=c[0], span=span)
         return self._expr(node, c)
 
     def not_op(self, children: list[Any]) -> ast.Expr:
@@ -761,17 +808,17 @@ class _ToAst(Transformer[Token, Any]):
 
     def field(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
-        node = ast.Attribute(target=c[0], name=_text(c[1]), span=span)
+        node = _new(ast.Attribute, target=c[0], name=_text(c[1]), span=span)
         return self._expr(node, c[:1])
 
     def index(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
-        return self._expr(ast.Index(target=c[0], index=c[1], span=span), c)
+        return self._expr(_new(ast.Index, target=c[0], index=c[1], span=span), c)
 
     def call(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
         args = c[1] or ()
-        return self._expr(ast.Call(func=_text(c[0]), args=args, span=span), [args])
+        return self._expr(_new(ast.Call, func=_text(c[0]), args=args, span=span), [args])
 
     def atom(self, children: list[Any]) -> ast.Expr:
         """`( expr )`: the parentheses only group."""
@@ -780,35 +827,35 @@ class _ToAst(Transformer[Token, Any]):
     def number(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
         unit = None if c[1] is None else _text(c[1])
-        return ast.Number(value=_number(c[0]), unit=unit, span=span)
+        return _new(ast.Number, value=_number(c[0]), unit=unit, span=span)
 
     def string(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
-        return ast.String(value=_unquote(c[0]), span=span)
+        return _new(ast.String, value=_unquote(c[0]), span=span)
 
     def true(self, children: list[Any]) -> ast.Expr:
-        return ast.Bool(value=True, span=_split(children)[0])
+        return _new(ast.Bool, value=True, span=_split(children)[0])
 
     def false(self, children: list[Any]) -> ast.Expr:
-        return ast.Bool(value=False, span=_split(children)[0])
+        return _new(ast.Bool, value=False, span=_split(children)[0])
 
     def name(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
-        return ast.Name(id=_text(c[0]), span=span)
+        return _new(ast.Name, id=_text(c[0]), span=span)
 
     def vector(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
         items = (c[0], *c[1])
-        return self._expr(ast.VectorExpr(items=items, span=span), [items])
+        return self._expr(_new(ast.VectorExpr, items=items, span=span), [items])
 
     def list_expr(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
         items = c[0] or ()
-        return self._expr(ast.ListExpr(items=items, span=span), [items])
+        return self._expr(_new(ast.ListExpr, items=items, span=span), [items])
 
     def reading(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
-        return ast.Reading(axis=_text(c[0]), span=span)
+        return _new(ast.Reading, axis=_text(c[0]), span=span)
 
     def reading_table(self, children: list[Any]) -> ast.Expr:
-        return ast.Reading(axis="table", span=_split(children)[0])
+        return _new(ast.Reading, axis="table", span=_split(children)[0])

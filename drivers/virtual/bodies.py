@@ -300,9 +300,11 @@ class Cylinder:
         pts = np.vstack([self.base + ring, self.base + self.height_mm * self.axis + ring])
         return pg.hull(view.to_px(pts[:, 1], pts[:, 2]))
 
-    def _hits(self, wy: Vec, wz: Vec, wx: float) -> tuple[Vec, Vec, Vec, Vec]:
-        """(x − base x, cos toward −X, s1, s2) of the first hit along +X of the rays from
-        (base x + wx, base y + wy, base z + wz); clamped to the rim where a ray misses.
+    def _hits(self, wy: Vec, wz: Vec, wx: float
+              ) -> tuple[Vec, npt.NDArray[np.bool_], Vec, Vec, Vec]:
+        """(t, on the cap, cos toward −X, s1 = r·azimuth, s2 = axial height) of the first
+        hit along +X of the rays from (base x + wx, base y + wy, base z + wz): it lies at
+        x = base x + wx + t; clamped to the rim where a ray misses.
 
         Works in the arrays' own precision (float32 for images: 10 nm over 100 mm).
         """
@@ -330,68 +332,126 @@ class Cylinder:
         side = [float(q) for q in np.cross(self.axis, self.reference)]
         phi = np.arctan2(rx * side[0] + ry * side[1] + rz * side[2],
                          rx * ref[0] + ry * ref[1] + rz * ref[2])
-        return wx + t, facing, r * phi, axial
+        return t, cap, facing, r * phi, axial
 
     def first_hit(self, view: View, point_px: Vec) -> float | None:
         y, z = view.plane_affine() @ np.array([point_px[0], point_px[1], 1.0])
         c = self.base
         wx = view.focus_mm[0] - float(c[0])
-        x, _, _, axial = self._hits(np.array([y - c[1]]), np.array([z - c[2]]), wx)
+        t, _, _, _, axial = self._hits(np.array([y - c[1]]), np.array([z - c[2]]), wx)
         if not (-1e-9 <= axial[0] <= self.height_mm + 1e-9):
             return None
-        return float(c[0] + x[0])
+        return float(view.focus_mm[0] + t[0])
 
     def patches(self, view: View, blur: Blur, lighting: Lighting) -> list[Patch]:
+        """The side, cut into strips along the projected axis by the depth of its front,
+        and the cap that faces the camera (if the axis tilts), cut by its plane's depth.
+
+        Every pixel is weighted by its own surface's depth (the exact first hit), so a
+        tilted pin is sharp at a different x at each height; the strips' bounds allow for
+        the rim's depth changing along the visible length.
+        """
         sil = within_reach(self.silhouette(view), view, blur)
         if pg.is_empty(sil):
             return []
         plane = view.plane_affine()
-        w = np.array([-self.axis[2], self.axis[1]])
-        w /= np.linalg.norm(w)
-        # signed distance across the projected axis, mm: rho = grad · (u, v, 1)
+        focus_x = view.focus_mm[0]
+        a, r = self.axis, self.radius_mm
+        a_yz = float(np.hypot(a[1], a[2]))
+        along_dir = a[1:] / a_yz  # the projected axis, unit, in (y, z)
+        w = np.array([-along_dir[1], along_dir[0]])
+        # signed distance across (rho) and along (hd) the projected axis from the base, mm,
+        # both = grad · (u, v, 1)
         grad = w @ plane - np.array([0.0, 0.0, w @ self.base[1:]])
-        r = self.radius_mm
-        mid = self.base + 0.5 * self.height_mm * self.axis
-        near = mid[0] - view.focus_mm[0]  # defocus of the rim, where the surface is edge-on
-        rho = sil @ grad[:2] + grad[2]  # the visible part's span across the axis
+        along = along_dir @ plane - np.array([0.0, 0.0, along_dir @ self.base[1:]])
+        # defocus of the axis (the rim, where the side is edge-on) where it projects on a pixel
+        near_grad = (a[0] / a_yz) * along + np.array([0.0, 0.0, self.base[0] - focus_x])
+        near_at = sil @ near_grad[:2] + near_grad[2]
+        slack = 2.0 * r * a[0] ** 2  # the front's axial height differs from its pixel's
+        near_lo, near_hi = float(near_at.min()) - slack, float(near_at.max()) + slack
+        rho = sil @ grad[:2] + grad[2]
         rho_lo = 0.0 if rho.min() <= 0.0 <= rho.max() else float(np.abs(rho).min())
         rho_hi = float(np.abs(rho).max())
-        levels = blur.levels(near - math.sqrt(max(r * r - min(rho_lo, r) ** 2, 0.0)),
-                             near - math.sqrt(max(r * r - min(rho_hi, r) ** 2, 0.0)))
-        focus_x = view.focus_mm[0]
-        cache: dict[str, tuple[Roi, Image]] = {}
+        levels = blur.levels(near_lo - math.sqrt(max(r * r - min(rho_lo, r) ** 2, 0.0)),
+                             near_hi - math.sqrt(max(r * r - min(rho_hi, r) ** 2, 0.0)))
+        cache: dict[str, tuple[Image, Image, Image]] = {}
         box = bounding_roi(sil)  # every patch's ROI lies inside
 
-        def shade(roi: Roi) -> Image:
-            """Shaded once per view on the visible box, then cut to each patch's ROI."""
-            if "all" not in cache:
-                cache["all"] = (box, self._shade(plane, focus_x, lighting, box))
+        def surface(roi: Roi) -> tuple[Image, Image, Image]:
+            """(shade, defocus mm, on the cap), once per view on the visible box, then cut."""
             if not (box.u0 <= roi.u0 and box.v0 <= roi.v0 and roi.u1 <= box.u1
                     and roi.v1 <= box.v1):
-                return self._shade(plane, focus_x, lighting, roi)
-            image = cache["all"][1]
-            cut: Image = image[roi.v0 - box.v0:roi.v1 - box.v0, roi.u0 - box.u0:roi.u1 - box.u0]
-            return cut.copy()
+                return self._surface(plane, focus_x, lighting, roi)
+            if "all" not in cache:
+                cache["all"] = self._surface(plane, focus_x, lighting, box)
+            cut = (slice(roi.v0 - box.v0, roi.v1 - box.v0),
+                   slice(roi.u0 - box.u0, roi.u1 - box.u0))
+            shade_, defocus_, cap_ = cache["all"]
+            return shade_[cut], defocus_[cut], cap_[cut]
 
-        def rho_of(defocus: float) -> float:  # |rho| where the front surface has a defocus
+        def rho_of(defocus: float, near: float) -> float:
+            """|rho| where the front, its rim at `near`, has a defocus."""
             if defocus <= near - r:
                 return 0.0
             return math.sqrt(r * r - (near - defocus) ** 2) if defocus < near else math.inf
 
         def support(lo: float, hi: float) -> list[pg.Polygon]:
-            a, b = rho_of(lo), rho_of(hi)
-            if a == 0.0:
-                return [_strip(sil, grad, -b, b)]
-            return [_strip(sil, grad, a, b), _strip(sil, grad, -b, -a)]
+            a_, b_ = rho_of(lo, near_hi), rho_of(hi, near_lo)
+            if a_ == 0.0:
+                return [_strip(sil, grad, -b_, b_)]
+            return [_strip(sil, grad, a_, b_), _strip(sil, grad, -b_, -a_)]
 
-        def defocus_px(u: Vec, v: Vec) -> Vec:
-            rho = np.minimum(np.abs(grad[0] * u + grad[1] * v + grad[2]), r)
-            out: Vec = near - np.sqrt(r * r - rho * rho)
-            return out
+        def shade(roi: Roi) -> Image:
+            return surface(roi)[0].copy()
 
-        return blended_patches(sil, levels, focus_x, shade, defocus_px, support)
+        def defocus(roi: Roi) -> Vec:
+            return surface(roi)[1].astype(np.float64)
 
-    def _shade(self, plane: Vec, focus_x: float, lighting: Lighting, roi: Roi) -> Image:
+        cap_band = self._cap_band(sil, along, view.pixel_mm)
+        if cap_band is None:
+            return blended_patches(sil, levels, focus_x, shade, defocus, support)
+        band, cap_grad = cap_band
+        # the cap's plane: x = cap_grad · (u, v, 1) + focus x
+        cap_grad = cap_grad @ np.vstack([plane, [0.0, 0.0, 1.0]]) - np.array(
+            [0.0, 0.0, focus_x])
+        cap_defocus = band @ cap_grad[:2] + cap_grad[2]
+        cap_levels = blur.levels(float(cap_defocus.min()), float(cap_defocus.max()))
+
+        def on_side(roi: Roi) -> Image:
+            return 1.0 - surface(roi)[2]
+
+        def on_cap(roi: Roi) -> Image:
+            return surface(roi)[2].copy()
+
+        return (blended_patches(sil, levels, focus_x, shade, defocus, support, on_side)
+                + blended_patches(band, cap_levels, focus_x, shade, defocus,
+                                  lambda lo, hi: [_strip(band, cap_grad, lo, hi)], on_cap))
+
+    def _cap_band(self, sil: pg.Polygon, along: Vec, pixel_mm: float
+                  ) -> tuple[pg.Polygon, Vec] | None:
+        """The band of the silhouette where the cap facing the camera shows, and the cap's
+        x as a function of the plane's (y, z, 1); None when no cap shows (axis ⟂ X).
+
+        The cap, a disc of radius r tipped |a_x| from edge-on, spans ±r·|a_x| along the
+        projected axis about its centre; one pixel more on each side keeps every pixel
+        whose centre lies on the cap whole inside the band.
+        """
+        a, r = self.axis, self.radius_mm
+        if abs(a[0]) <= _FACING_EPS:
+            return None
+        centre = self.base + (self.height_mm if a[0] < 0 else 0.0) * a
+        mid = float(np.hypot(a[1], a[2])) * (self.height_mm if a[0] < 0 else 0.0)
+        half = r * abs(float(a[0])) + pixel_mm
+        band = _strip(sil, along, mid - half, mid + half)
+        if pg.is_empty(band):
+            return None
+        # on the cap a · (p − centre) = 0: x = (a · centre − a_y·y − a_z·z) / a_x
+        x_of_yz = np.array([-a[1], -a[2], float(a @ centre)]) / a[0]
+        return band, x_of_yz
+
+    def _surface(self, plane: Vec, focus_x: float, lighting: Lighting, roi: Roi
+                 ) -> tuple[Image, Image, Image]:
+        """(shade, defocus mm, 1 where the ray meets the cap) at the ROI's pixel centres."""
         u, v = _roi_grid(roi)
         c = self.base
         # offsets from the base, formed in float64 along each axis, then float32 images
@@ -399,11 +459,13 @@ class Cylinder:
               + (plane[0, 1] * v).astype(np.float32))
         wz = ((plane[1, 0] * u + (plane[1, 2] - c[2])).astype(np.float32)
               + (plane[1, 1] * v).astype(np.float32))
-        _, facing, s1, s2 = self._hits(wy, wz, focus_x - float(c[0]))
+        t, cap, facing, s1, s2 = self._hits(wy, wz, focus_x - float(c[0]))
         base = lighting.radiance(self.material.albedo, facing)
 
-        def sample(t: Image) -> Image:
-            return np.asarray(cv2.remap(t, _wrapped(s1), _wrapped(s2), cv2.INTER_LINEAR,
+        def sample(tile: Image) -> Image:
+            return np.asarray(cv2.remap(tile, _wrapped(s1), _wrapped(s2), cv2.INTER_LINEAR,
                                         borderMode=cv2.BORDER_WRAP))
 
-        return _textured(base, self.material, roi, sample)
+        return (_textured(base, self.material, roi, sample),
+                np.broadcast_to(t, roi.shape).astype(np.float32),
+                np.broadcast_to(cap, roi.shape).astype(np.float32))

@@ -10,7 +10,7 @@ import argparse
 import importlib
 import sys
 
-SUBCOMMANDS = ("check", "run", "edge", "focus", "sim")
+SUBCOMMANDS = ("check", "run", "report", "edge", "focus", "sim")
 
 
 def build_parser() -> argparse.ArgumentParser:

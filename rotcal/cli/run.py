@@ -21,6 +21,7 @@ from rotcal.cli.machines import MachineChoice, add_machine_arguments
 from rotcal.interpreter import Interpreter, RunOutcome
 from rotcal.machine import MachineError
 from rotcal.record import RunRecord, value_json
+from rotcal.report import ReportError, write_report
 from rotcal.store import SqliteStore, default_store_path
 from rotcal.unparse import statement_head
 
@@ -127,6 +128,11 @@ def run_program(args: argparse.Namespace) -> int:
     if progress is not None:
         progress.done()
     _summary(outcome, out, sys.stdout)
+    try:
+        write_report(out)
+    except (ReportError, OSError) as exc:
+        print(f"rotcal run: warning: no report ({exc}); 'rotcal report {out}' retries",
+              file=sys.stderr)
     return outcome.exit_code
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from rotcal.report.circles import circle_figures
 from rotcal.report.edge_images import Images, edge_figures, other_images
-from rotcal.report.figures import checks_figure, focus_figure, timeline_figure
+from rotcal.report.figures import checks_figures, focus_figure, timeline_figure
 from rotcal.report.markup import esc, section
 from rotcal.report.page import document
 from rotcal.report.run_data import ReportError, RunData, load_run
@@ -38,7 +38,7 @@ def build_report(run: RunData) -> str:
     body: list[tuple[str, str, str]] = []  # (anchor, navigation label, html)
     body.append(("values", "Values", values_section(run)))
     if run.checks:
-        plot = checks_figure(run.checks) or ""
+        plot = checks_figures(run.checks)
         body.append(("checks", "Checks", section("checks", "Checks",
                                                   checks_table(run) + plot)))
     calibration = calibration_section(run)

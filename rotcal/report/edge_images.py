@@ -20,12 +20,13 @@ import numpy.typing as npt
 from rotcal.report.figures import where
 from rotcal.report.markup import as_float, definition_list, esc, num
 from rotcal.report.run_data import EdgeShot, RunData, as_dict
-from rotcal.vision import EdgeMeasurement, VisionError, measure_edge, read_grey
+from rotcal.vision import EdgeMeasurement, Region, VisionError, measure_edge, read_grey
 
 OVERVIEW_WIDTH_PX = 360  # the whole image, shrunk to this width
 ZOOM_PX = 40  # side of the zoomed crop, in image pixels
 ZOOM_SHOWN_PX = 360  # its shown size
 AGREE_PX = 0.05  # a re-measurement this close to the recorded offset is the same edge
+BAND_PX = 40.0  # the re-measurement looks this far either side of the recorded line
 
 
 @dataclass(frozen=True)
@@ -61,10 +62,20 @@ class EdgeLine:
 
 
 def png_data_uri(pixels: npt.NDArray[np.uint8]) -> str:
+    """Exact pixels, for the zoom on an edge."""
     ok, encoded = cv2.imencode(".png", pixels, [cv2.IMWRITE_PNG_COMPRESSION, 6])
     if not ok:
         raise VisionError("cannot encode an image as PNG")
     return "data:image/png;base64," + base64.b64encode(encoded.tobytes()).decode("ascii")
+
+
+def jpeg_data_uri(pixels: npt.NDArray[np.uint8]) -> str:
+    """A shrunk preview of a whole capture: JPEG is a third the size of PNG for a textured
+    surface, and no measurement is read off a preview."""
+    ok, encoded = cv2.imencode(".jpg", pixels, [cv2.IMWRITE_JPEG_QUALITY, 88])
+    if not ok:
+        raise VisionError("cannot encode an image as JPEG")
+    return "data:image/jpeg;base64," + base64.b64encode(encoded.tobytes()).decode("ascii")
 
 
 def to_8bit(image: npt.NDArray[Any], full_scale: float) -> npt.NDArray[np.uint8]:
@@ -91,20 +102,38 @@ def _overlaid(uri: str, view: tuple[float, float, float, float], shown_w: int, s
             f"width=\"{shown_w}\" height=\"{shown_h}\">{svg_body}</svg></div>")
 
 
+def _band(recorded: EdgeLine) -> Region:
+    """The pixels within BAND_PX of the recorded line, across the whole image."""
+    ends = recorded.segment(0.0, 0.0, recorded.width - 1.0, recorded.height - 1.0)
+    if recorded.orientation == "vertical":
+        lo, hi, size = min(ends[0], ends[2]), max(ends[0], ends[2]), recorded.width
+    else:
+        lo, hi, size = min(ends[1], ends[3]), max(ends[1], ends[3]), recorded.height
+    a = max(0, math.floor(lo - BAND_PX))
+    b = min(size, math.ceil(hi + BAND_PX) + 1)
+    if recorded.orientation == "vertical":
+        return Region(a, 0, b, recorded.height)
+    return Region(0, a, recorded.width, b)
+
+
 def _remeasure(image: npt.NDArray[Any], event: dict[str, Any], recorded: EdgeLine,
                full_scale: float) -> tuple[EdgeMeasurement | None, str]:
+    """The edge measured again in a band about the recorded line (the record keeps neither
+    the points nor the region the program used), accepted only if it is the same line."""
     polarity = event.get("polarity") if event.get("polarity") in ("rising", "falling") else None
     try:
         found = measure_edge(image, recorded.orientation,  # type: ignore[arg-type]
-                             polarity=polarity, full_scale_level=full_scale)
+                             region=_band(recorded), polarity=polarity,
+                             full_scale_level=full_scale)
     except VisionError as exc:
-        return None, f"measuring the saved image again found no edge ({esc(exc)})"
+        return None, ("measuring the saved image again about the recorded line found no "
+                      f"edge ({esc(exc)}); the recorded line is drawn, without points")
     if abs(found.offset_px - recorded.offset_px) > AGREE_PX:
-        return None, ("measuring the whole saved image again finds an edge at "
-                      f"{num(found.offset_px, 'px')}, not the recorded one (the program "
-                      "measured inside a region); the recorded line is drawn, without points")
-    return found, (f"measured again on the saved image: offset {num(found.offset_px, 'px')}, "
-                   f"{found.points_used} points, drawn green")
+        return None, ("measuring the saved image again about the recorded line gives "
+                      f"{num(found.offset_px, 'px')}, not the recorded offset; the recorded "
+                      "line is drawn, without points")
+    return found, (f"measured again within {BAND_PX:.0f} px of the recorded line: offset "
+                   f"{num(found.offset_px, 'px')}, {found.points_used} points, drawn green")
 
 
 class Images:
@@ -114,12 +143,26 @@ class Images:
     def __init__(self, run: RunData) -> None:
         self.run = run
         self.decoded: dict[str, npt.NDArray[Any] | VisionError] = {}
+        self.previews: dict[tuple[str, int], tuple[str, int, int]] = {}
 
     def _read(self, name: str) -> npt.NDArray[Any] | VisionError:
         try:
             return read_grey(self.run.run_dir / name)
         except VisionError as exc:
             return exc
+
+    def preview(self, name: str, width_px: int) -> tuple[str, int, int]:
+        """A data URI of the whole image shrunk to `width_px`, its shown width and height;
+        made once per image and width."""
+        key = (name, width_px)
+        if key not in self.previews:
+            image = self.get(name)
+            height, width = image.shape[:2]
+            shown_h = max(1, round(height * width_px / width))
+            small = cv2.resize(image, (width_px, shown_h), interpolation=cv2.INTER_AREA)
+            self.previews[key] = (jpeg_data_uri(to_8bit(small, 2.0 ** self.run.bit_depth - 1)),
+                                  width_px, shown_h)
+        return self.previews[key]
 
     def get(self, name: str) -> npt.NDArray[Any]:
         """The image; raises VisionError when it is missing or unreadable."""
@@ -157,10 +200,7 @@ def edge_figure(run: RunData, shot: EdgeShot, index: int, images: Images) -> str
     else:
         recorded = EdgeLine(orientation, offset, angle, width, height)
         found, note = _remeasure(image, e, recorded, full_scale)
-    shown_w = OVERVIEW_WIDTH_PX
-    shown_h = max(1, round(height * shown_w / width))
-    small = to_8bit(cv2.resize(image, (shown_w, shown_h), interpolation=cv2.INTER_AREA),
-                    full_scale)
+    preview, shown_w, shown_h = images.preview(shot.image, OVERVIEW_WIDTH_PX)
     whole_box = (-0.5, -0.5, width - 0.5, height - 0.5)
     body = ""
     u_c, v_c = (width - 1) / 2.0, (height - 1) / 2.0
@@ -176,7 +216,7 @@ def edge_figure(run: RunData, shot: EdgeShot, index: int, images: Images) -> str
     cross = (f"<path d=\"M{(width - 1) / 2 - 12:.1f} {(height - 1) / 2:.1f}h24M"
              f"{(width - 1) / 2:.1f} {(height - 1) / 2 - 12:.1f}v24\" class=\"centre\" "
              "vector-effect=\"non-scaling-stroke\"/>")
-    overview = _overlaid(png_data_uri(small), (whole_box[0], whole_box[1], width, height),
+    overview = _overlaid(preview, (whole_box[0], whole_box[1], width, height),
                          shown_w, shown_h, body + cross, f"{shot.image}, whole", "whole")
 
     crop = to_8bit(image[zv0:zv0 + zh, zu0:zu0 + zw], full_scale)
@@ -195,7 +235,8 @@ def edge_figure(run: RunData, shot: EdgeShot, index: int, images: Images) -> str
     zoom_place = (f"zoom: columns {zu0}–{zu0 + zw - 1}, rows {zv0}–{zv0 + zh - 1} of "
              f"{width} × {height} px; grey levels linear, 0 to {full_scale:.0f}")
     return (f"<figure class=\"edge\"><div class=\"pair\">{overview}{zoom}{facts}</div>"
-            f"<figcaption>{caption_head}Left: the whole image; right: the yellow box enlarged. "
+            f"<figcaption>{caption_head}Left: the whole image (a JPEG preview); right: the "
+            "yellow box enlarged, its pixels exact. "
             f"Red: the fitted line; blue cross: the image centre. {note[0].upper()}{note[1:]}. "
             f"<span class=\"muted\">{esc(shot.image)}; {esc(zoom_place)}.</span></figcaption>"
             "</figure>")
@@ -242,23 +283,18 @@ def other_images(run: RunData, images: Images) -> str:
     captures = {e["image"]: e for e in run.events("capture") if isinstance(e.get("image"), str)}
     rest = [f for f in saved_images(run) if f not in shown]
     figures = []
-    full_scale = 2.0 ** run.bit_depth - 1
     for name in rest[:MAX_THUMBS]:
         try:
-            image = images.get(name)
+            uri, shown_w, shown_h = images.preview(name, THUMB_WIDTH_PX)
         except VisionError:
             continue
-        height, width = image.shape[:2]
-        shown_h = max(1, round(height * THUMB_WIDTH_PX / width))
-        small = to_8bit(cv2.resize(image, (THUMB_WIDTH_PX, shown_h),
-                                   interpolation=cv2.INTER_AREA), full_scale)
         capture = captures.get(name, {})
         where = ", ".join(f"{esc(k)} {num(v, 'mm')}"
                           for k, v in as_dict(capture.get("readings_mm")).items())
         if as_float(capture.get("table_deg")) is not None:
             where += f", table {num(capture.get('table_deg'), 'deg')}"
         line = f"line {esc(capture['line'])}; " if "line" in capture else ""
-        figures.append(f"<figure><img src=\"{png_data_uri(small)}\" width=\"{THUMB_WIDTH_PX}\" "
+        figures.append(f"<figure><img src=\"{uri}\" width=\"{shown_w}\" "
                        f"height=\"{shown_h}\" alt=\"{esc(name)}\"><figcaption><code>{esc(name)}"
                        f"</code><br>{line}{where}</figcaption></figure>")
     if not figures:

@@ -69,6 +69,71 @@ def _deviation_unit(unit: str, tolerance: float) -> tuple[str, float]:
     return unit, 1.0
 
 
+REPEATED = 3  # a check made this many times or more (same name and limits) is a series
+
+
+def _limits_key(c: dict[str, Any]) -> tuple[str, ...]:
+    return tuple(repr(c.get(k)) for k in ("name", "nominal", "lower", "upper", "unit"))
+
+
+def checks_figures(checks: list[dict[str, Any]]) -> str:
+    """A series plot for each check repeated with the same limits (a verification's
+    lengths), and one row per check for the others."""
+    groups: dict[tuple[str, ...], list[dict[str, Any]]] = {}
+    for c in checks:
+        groups.setdefault(_limits_key(c), []).append(c)
+    series = [series_figure(g) for g in groups.values() if len(g) >= REPEATED]
+    single = [c for c in checks if len(groups[_limits_key(c)]) < REPEATED]
+    return "".join(f for f in series if f) + (checks_figure(single) or "")
+
+
+def series_figure(checks: list[dict[str, Any]]) -> str | None:
+    """One check made again and again: each value's deviation from nominal in run order,
+    against the tolerance zone."""
+    first = checks[0]
+    lower, upper = as_float(first.get("lower")), as_float(first.get("upper"))
+    values = [as_float(c.get("value")) for c in checks]
+    if lower is None or upper is None or any(v is None for v in values):
+        return None
+    nominal = as_float(first.get("nominal"))
+    ref = (lower + upper) / 2 if nominal is None else nominal
+    unit = unit_text(first.get("unit"))
+    dev_unit, factor = _deviation_unit(unit, max(upper - ref, ref - lower, 0.0))
+    devs = [((v or 0.0) - ref) * factor for v in values]
+    lo, hi = (lower - ref) * factor, (upper - ref) * factor
+    frame = Frame.make(760, 300, (0.5, len(devs) + 0.5),
+                       padded(min(lo, *devs), max(hi, *devs), 0.08), margin=(14, 16, 46, 70))
+    ref_word = "midpoint" if nominal is None else "nominal"
+    name = str(first.get("name", "?"))
+    parts = [frame.axes("measurement, in run order", f"{name} − {ref_word} ({dev_unit})",
+                        x_ticks=[float(i) for i in range(1, len(devs) + 1)]
+                        if len(devs) <= 20 else None)]
+    parts.append(f"<rect x=\"{frame.x.px0:.2f}\" y=\"{frame.y(hi):.2f}\" width=\""
+                 f"{frame.x.px1 - frame.x.px0:.2f}\" height=\"{frame.y(lo) - frame.y(hi):.2f}\" "
+                 "class=\"zone\"/>")
+    parts.append(line(frame.x.px0, frame.y(0.0), frame.x.px1, frame.y(0.0), "nominal"))
+    mean = sum(devs) / len(devs)
+    parts.append(line(frame.x.px0, frame.y(mean), frame.x.px1, frame.y(mean), "mean"))
+    parts.append(text(frame.x.px1 - 6, frame.y(mean) - 5,
+                      f"mean {'+' if mean >= 0 else ''}{number_text(mean, dev_unit)} {dev_unit}",
+                      anchor="end", size=11, css="mean-label"))
+    for i, (c, dev) in enumerate(zip(checks, devs, strict=True), start=1):
+        verdict = "pass" if c.get("passed") else "fail"
+        parts.append(f"<circle cx=\"{frame.x(float(i)):.2f}\" cy=\"{frame.y(dev):.2f}\" r=\"5\" "
+                     f"class=\"dot {verdict}\"><title>#{i}: {esc(number_text(dev, dev_unit))} "
+                     f"{esc(dev_unit)}</title></circle>")
+    passed = sum(1 for c in checks if c.get("passed"))
+    spread = ""
+    if len(devs) > 1:
+        s_dev = (sum((d - mean) ** 2 for d in devs) / (len(devs) - 1)) ** 0.5
+        spread = f", standard deviation {num(s_dev, dev_unit)} (n − 1)"
+    caption = (f"<b>{esc(name)}</b>, checked {len(devs)} times against {esc(ref_word)} "
+               f"{num(ref, unit)} with limits {num(lower, unit)} to {num(upper, unit)} (shaded): "
+               f"{passed} of {len(devs)} pass; mean deviation {num(mean, dev_unit)}{spread}, "
+               f"range {num(min(devs), dev_unit)} to {num(max(devs), dev_unit)}.")
+    return figure(frame.svg("".join(parts), f"{name} against tolerance, in run order"), caption)
+
+
 def checks_figure(checks: list[dict[str, Any]]) -> str | None:
     """Each check as a row: its tolerance zone, the nominal and the measured value."""
     rows = []

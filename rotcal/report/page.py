@@ -99,6 +99,7 @@ svg .nominal { stroke: var(--ink); stroke-width: 1.5; }
 svg .dot.pass { fill: var(--ok); } svg .dot.fail { fill: var(--bad); }
 svg .dev.pass { fill: var(--ok); font-weight: 600; }
 svg .dev.fail { fill: var(--bad); font-weight: 700; }
+svg .mean { stroke: var(--accent); stroke-dasharray: 6 4; } svg .mean-label { fill: var(--accent); }
 svg .check-name { font-weight: 600; fill: var(--ink); }
 svg .lane { stroke: #eceef3; }
 svg .fitted { fill: none; stroke: var(--bad); stroke-width: 1.5; }

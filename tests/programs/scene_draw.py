@@ -136,10 +136,8 @@ class Run:
 
 def run_program(program: Path, scene: Path, out: Path, store: Path,
                 overrides: list[str] | None = None, decimation: int = 1) -> Run:
-    """`rotcal run` in this process. On a decimated sensor k is set to its pixel's size."""
+    """`rotcal run` in this process, its output silenced by --quiet only."""
     sets = list(overrides or [])
-    if decimation != 1:
-        sets.append(f"k={NOMINAL_PIXEL_UM * decimation:g}um/px")
     argv = ["run", str(program), "--scene", str(scene), "--out", str(out), "--store",
             str(store), "--decimation", str(decimation), "--quiet"]
     for s in sets:
@@ -153,13 +151,19 @@ def run_program(program: Path, scene: Path, out: Path, store: Path,
     return Run(code, result, captures)
 
 
+def pixel_override(decimation: int) -> list[str]:
+    """The calibration programs' `k` for a decimated sensor: its pixels are `decimation`
+    times larger (the programs take k as a parameter, not from the camera)."""
+    return [] if decimation == 1 else [f"k={NOMINAL_PIXEL_UM * decimation:g}um/px"]
+
+
 def calibrate(program: Path, scene: BlockScene, work: Path, decimation: int = 1) -> Run:
     """Write the scene under `work` and run a calibration program on it."""
     work.mkdir(parents=True, exist_ok=True)
     scene_file = work / "scene.toml"
     scene_file.write_text(scene.toml(), encoding="utf-8")
     return run_program(program, scene_file, work / program.stem, work / "cal.sqlite",
-                       scene.overrides(), decimation)
+                       scene.overrides() + pixel_override(decimation), decimation)
 
 
 def gauge_scene_toml(origin_mm: tuple[float, float, float], seed: int) -> str:

@@ -36,10 +36,12 @@ def test_calibration_report_shows_every_edge_on_its_image(calibration_run: Path)
     edges = [e for e in _journal(calibration_run) if e["event"] == "edge"]
     figures = [f for f in page.all("figure") if "edge" in f.attrs.get("class", "").split()]
     assert edges and len(figures) == len(edges)
-    # each edge: its whole image and its zoom, both PNG data URIs
-    images = [i for i in page.all("img") if "capture_" in i.attrs.get("alt", "")]
-    assert len(images) >= 2 * len(edges)
-    assert all(i.attrs["src"].startswith("data:image/png;base64,") for i in images)
+    # each edge: a preview of its whole image, and its zoom in exact pixels
+    wholes = [i for i in page.all("img") if i.attrs.get("alt", "").endswith(", whole")]
+    zooms = [i for i in page.all("img") if "around the edge" in i.attrs.get("alt", "")]
+    assert len(wholes) == len(zooms) == len(edges)
+    assert all(i.attrs["src"].startswith("data:image/jpeg;base64,") for i in wholes)
+    assert all(i.attrs["src"].startswith("data:image/png;base64,") for i in zooms)
     # the re-measured points agree with the record, so they are drawn
     assert len(page.with_class("pt")) > 10 * len(edges)
     assert len(page.with_class("fit")) == 2 * len(edges)
@@ -116,3 +118,20 @@ def test_a_failed_check_turns_the_header_amber(tmp_path: Path) -> None:
     assert "CHECK FAILED" in page.plain_text and "1 of 2 checks out of tolerance" in page.plain_text
     assert [d.attrs["class"] for d in page.with_class("dot")] == ["dot fail", "dot pass"]
     assert "+3.100 µm" in page.plain_text  # the deviation, in µm for a ±2 µm zone
+
+
+def test_a_repeated_check_is_plotted_as_a_series(tmp_path: Path) -> None:
+    lengths_mm = [80.0032, 80.0008, 80.0121, 80.0022]  # the third is out of ±10 µm
+    checks = [{"name": "length", "value": v, "nominal": 80.0, "lower": 79.99, "upper": 80.01,
+               "unit": "mm", "passed": abs(v - 80.0) <= 0.01, "line": 30} for v in lengths_mm]
+    checks.append({"name": "psi_deg", "value": 0.05, "nominal": 0.0, "lower": -0.2,
+                   "upper": 0.2, "unit": "deg", "passed": True, "line": 31})
+    (tmp_path / "result.json").write_text(json.dumps({"status": "completed", "checks": checks}))
+    html = build_report(load_run(tmp_path))
+    page = scan(html)
+    assert "length against tolerance, in run order" in html
+    assert "checks against tolerance" in html  # psi_deg, alone, as a row
+    assert [d.attrs["class"] for d in page.with_class("dot")] == [
+        "dot pass", "dot pass", "dot fail", "dot pass", "dot pass"]
+    assert "3 of 4 pass" in page.plain_text
+    assert "mean deviation 4.575" in page.plain_text  # (3.2 + 0.8 + 12.1 + 2.2) / 4 µm

@@ -1,0 +1,76 @@
+"""The parser's fast loop builds exactly lark's tree, and accepts exactly what lark accepts.
+
+`rotcal.syntax` parses with `_FastLalr` (lark's tables, lexers and callbacks in a leaner
+loop) and falls back to lark's own parser on any error; these tests hold the two together.
+"""
+
+from __future__ import annotations
+
+import gc
+from typing import Any
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from rotcal import ast, syntax
+from rotcal.diagnostics import RotcalSyntaxError
+from rotcal.unparse import unparse
+from tests.strategies import programs
+
+
+def _lark(text: str) -> Any:
+    syntax._ToAst.file, syntax._ToAst.depth = "f.mprog", {}
+    return syntax._parser().parse(text)
+
+
+def _fast(text: str) -> Any:
+    syntax._ToAst.file, syntax._ToAst.depth = "f.mprog", {}
+    return syntax._fast_parser().parse(text)
+
+
+def _outcome(run: Any, text: str) -> tuple[str, Any]:
+    try:
+        return "tree", run(text).model_dump()  # spans included
+    except Exception as exc:  # lark's errors, _TooDeep, _LiteralError, _Rejected
+        return "error", type(exc).__name__ if run is _lark else None
+
+
+@given(programs)
+def test_fast_loop_builds_lark_tree_with_spans(program: ast.Program) -> None:
+    text = unparse(program) + "\n"
+    fast, slow = _fast(text), _lark(text)
+    assert fast.model_dump() == slow.model_dump()
+    assert repr(fast) == repr(slow)
+
+
+EDITS = st.lists(st.tuples(st.integers(0, 10_000), st.sampled_from(
+    ["", "X", "+", "-", "+-", "±", "(", ")", "[", ",", ".", "=", "<", "#", '"', "\\", " ",
+     "\n", "\t", "1", "e", "1e999", "um", "mm/s", "end", "in", "and", "to", "reading",
+     "µ", "\x00"])), min_size=1, max_size=4)
+
+
+@given(programs, EDITS)
+def test_fast_loop_accepts_exactly_what_lark_accepts(program: ast.Program,
+                                                     edits: list[tuple[int, str]]) -> None:
+    text = unparse(program)
+    for at, insert in edits:  # "" deletes one character
+        at %= len(text) + 1
+        text = text[:at] + insert + text[at + (insert == ""):]
+    text += "\n"
+    fast, slow = _outcome(_fast, text), _outcome(_lark, text)
+    assert fast[0] == slow[0], repr(text)
+    if fast[0] == "tree":
+        assert fast == slow, repr(text)
+
+
+@pytest.mark.parametrize("enabled", [True, False])
+def test_parse_leaves_the_garbage_collector_as_it_found_it(enabled: bool) -> None:
+    (gc.enable if enabled else gc.disable)()
+    try:
+        syntax.parse("x = 1 mm\n")
+        with pytest.raises(RotcalSyntaxError):
+            syntax.parse("x = (1 mm\n")
+        assert gc.isenabled() is enabled
+    finally:
+        gc.enable()
