@@ -188,6 +188,7 @@ class _Checker:
     procedures: dict[str, ast.Procedure] = field(default_factory=dict)
     definitions: list[Definition] = field(default_factory=list)
     unknown_params: dict[str, ast.Span] = field(default_factory=dict)  # defaults that failed
+    overrides: dict[str, str] = field(default_factory=dict)  # --set values not yet applied
 
     def error(self, message: str, span: ast.Span) -> None:
         self.diagnostics.append(Diagnostic("error", message, span))
@@ -198,8 +199,12 @@ class _Checker:
     # --- the walk over statements
     def run(self, overrides: Mapping[str, str]) -> str:
         name = self._header()
+        self.overrides = dict(overrides)
         self._collect(self.unit.root, top=True)
-        self._apply_overrides(overrides)
+        for name in self.overrides:
+            hint = _suggest(name, self.params)
+            self.error(f"--set {name}: the program has no parameter '{name}'{hint}",
+                       ast.Span(file="--set", line=1, column=1))
         env = Env({}, {axis: (False, ast.NO_SPAN) for axis in AXES})
         for pname, value in self.params.items():
             d = Definition(pname, self.param_spans[pname], "param", used=True)
@@ -257,6 +262,8 @@ class _Checker:
             self.error(exc.message, exc.span)
             self.unknown_params[s.name] = s.span
             return
+        if s.name in self.overrides:
+            value = self._override(s.name, self.overrides.pop(s.name), value)
         self.params[s.name] = value
         self.param_spans[s.name] = s.span
 
@@ -274,28 +281,26 @@ class _Checker:
                 self.error(f"procedure '{s.name}' names its parameter '{p}' twice", s.span)
             seen.add(p)
 
-    def _apply_overrides(self, overrides: Mapping[str, str]) -> None:
-        for name, text in overrides.items():
-            span = ast.Span(file="--set", line=1, column=1)
-            if name not in self.params:
-                hint = _suggest(name, self.params)
-                self.error(f"--set {name}: the program has no parameter '{name}'{hint}", span)
-                continue
-            try:
-                value = constant_value(parse_expression(text, f"--set {name}"), self.params)
-            except RotcalSyntaxError as exc:
-                self.error(f"--set {name}={text}: {exc.diagnostic.message}", span)
-                continue
-            except (NotConstant, LocatedError):
-                self.error(f"--set {name}={text}: the value must be a constant, e.g. 20.0012mm",
-                           span)
-                continue
-            default = self.params[name]
-            if value_type(value) != value_type(default):
-                self.error(f"--set {name}={text}: the parameter is {_describe_value(default)}, "
-                           f"the value is {_describe_value(value)}", span)
-                continue
-            self.params[name] = value
+    def _override(self, name: str, text: str, default: Value) -> Value:
+        """A `--set` value in place of the default, if it is a constant of the same kind.
+
+        Applied as the parameter is declared, so later defaults (`span = W / 2 - 6.5 mm`)
+        follow it."""
+        span = ast.Span(file="--set", line=1, column=1)
+        try:
+            value = constant_value(parse_expression(text, f"--set {name}"), self.params)
+        except RotcalSyntaxError as exc:
+            self.error(f"--set {name}={text}: {exc.diagnostic.message}", span)
+            return default
+        except (NotConstant, LocatedError):
+            self.error(f"--set {name}={text}: the value must be a constant, e.g. 20.0012mm",
+                       span)
+            return default
+        if value_type(value) != value_type(default):
+            self.error(f"--set {name}={text}: the parameter is {_describe_value(default)}, "
+                       f"the value is {_describe_value(value)}", span)
+            return default
+        return value
 
     def _procedure_body(self, procedure: ast.Procedure, outer: Env) -> None:
         env = Env({n: s for n, s in outer.symbols.items() if s.kind == "param"},

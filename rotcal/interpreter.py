@@ -46,6 +46,7 @@ from rotcal.values import (
     whole_number,
 )
 from rotcal.vision.types import (
+    CompetingEdgesError,
     EdgeMeasurement,
     FocusResult,
     NoEdgeError,
@@ -73,7 +74,8 @@ class Vision(Protocol):
                      full_scale_level: float | None = None) -> EdgeMeasurement: ...
 
     def autofocus(self, stage: FocusStage, lower_mm: float, upper_mm: float, *,
-                  region: PixelRegion | None = None) -> FocusResult: ...
+                  region: PixelRegion | None = None,
+                  depth_of_field_mm: float | None = None) -> FocusResult: ...
 
 
 class RunError(Exception):
@@ -500,7 +502,10 @@ class Interpreter:
         region = self._region(node.region)
         stage = _AxisStage(self, node.axis, node.span)
         try:
-            result = self.vision.autofocus(stage, lower, upper, region=region)
+            # an optional camera capability: the lens's depth of field spaces the search
+            dof = getattr(self.machine.camera, "depth_of_field_mm", None)
+            result = self.vision.autofocus(stage, lower, upper, region=region,
+                                           depth_of_field_mm=dof)
         except VisionError as exc:
             raise RunError(f"focus along {node.axis}: {exc}", node.span) from None
         best = self.machine.axes.read(node.axis)
@@ -540,7 +545,8 @@ class Interpreter:
             frame = self.grab(node.span, save=False)
             try:
                 found = self._measure(frame, node.orientation, node.polarity, None)
-            except NoEdgeError:
+            except (NoEdgeError, CompetingEdgesError) as exc:
+                self._log("seek_step", node.span, reason=str(exc))
                 found = None
             except VisionError as exc:
                 raise RunError(f"seek: {exc}", node.span) from None

@@ -28,9 +28,12 @@ from lark.exceptions import (
     UnexpectedInput,
     UnexpectedToken,
 )
-from lark.lexer import UnlessCallback
+from lark.lexer import LexerState, LexerThread, LineCounter, UnlessCallback
 from lark.parse_tree_builder import ExpandSingleChild
 from lark.parsers.lalr_analysis import Shift
+from lark.parsers.lalr_interactive_parser import InteractiveParser
+from lark.parsers.lalr_parser_state import ParseConf, ParserState
+from lark.utils import TextSlice
 
 from rotcal import ast
 from rotcal.diagnostics import Diagnostic, RotcalSyntaxError
@@ -80,20 +83,20 @@ def _parser() -> lark.Lark:
 def parse(text: str | bytes, file: str = "<text>") -> ast.Program:
     """Parse a whole program. Returns its AST or raises `RotcalSyntaxError`.
 
-    The fast loop (`_FastLalr`) parses; if it meets anything wrong, lark's own parser
-    reads the text again from the start, so every error is lark's, worded as before.
+    The fast loop (`_FastLalr`) parses; where it meets a token or character the grammar
+    does not allow, lark's own parser takes over from that point, so every syntax error
+    is lark's, worded as before.
     """
-    source = _normalise(text, file) + "\n"
+    source = _normalise(text, file)
     builder = _parser()
     _ToAst.file = file
     _ToAst.depth = {}
     try:
         with _gc_paused():
             try:
-                program = _fast_parser().parse(source)
-            except (_Rejected, _TooDeep, _LiteralError):
-                _ToAst.depth = {}
-                program = builder.parse(source)
+                program = _fast_parser().parse(source + "\n")
+            except _Rejected as stop:
+                program = stop.resume(builder)
     except _TooDeep as deep:
         _fail(f"{deep.what} nested too deeply (more than {MAX_NESTING} levels)",
               file, deep.span.line, deep.span.column, source)
@@ -125,7 +128,42 @@ def _gc_paused() -> Iterator[None]:
 
 
 class _Rejected(Exception):
-    """The fast loop met text that lark's parser must judge (and word the error for)."""
+    """The fast loop met text that lark's parser must judge (and word the error for).
+
+    It holds lark's state at that moment (the loop mirrors lark's, stacks included):
+    where the next token starts in the text, the token before it, and the token the
+    parser could not take (`None` if the text ended there or could not be lexed).
+    """
+
+    def __init__(self, text: str, start: int, last: Token | None, states: list[int],
+                 values: list[Any], token: Token | None = None, at_end: bool = False) -> None:
+        self.text, self.start, self.last, self.token = text, start, last, token
+        self.states, self.values, self.at_end = states, values, at_end
+
+    def resume(self, builder: lark.Lark) -> Any:
+        """Hand over to lark's parser here; it raises what a whole run of it would."""
+        frontend: Any = builder.parser
+        lalr: Any = frontend.parser.parser
+        token, last = self.token, self.last
+        seen: Token | None = last
+        upto: int | None = len(self.text) if self.at_end else self.start  # or lexing failed
+        if token is not None:  # lark's lexer would stand just after it
+            upto, seen = token.end_pos, token
+        lines = LineCounter("\n")  # type: ignore[no-untyped-call]
+        lines.feed(self.text[:upto])
+        lexing = LexerThread(frontend.lexer,
+                             LexerState(TextSlice.cast_from(self.text), lines, seen))
+        state = ParserState(ParseConf(lalr.parse_table, lalr.callbacks, "start"), lexing,
+                            self.states, self.values)
+        if token is None and not self.at_end:  # lark lexes the same text in the same
+            return lalr.parse_from_state(state, last_token=last)  # state and fails alike
+        if token is None:  # the end of the text, as lark's `parse_from_state` makes it
+            token = Token.new_borrow_pos("$END", "", last) if last else Token("$END", "", 0, 1, 1)
+        try:
+            return state.feed_token(token, self.at_end)
+        except UnexpectedInput as exc:  # as lark's `parse_from_state` does
+            exc.interactive_parser = InteractiveParser(lalr, state, state.lexer)
+            raise
 
 
 _Reduce = tuple[int, Callable[[list[Any]], Any], str]
@@ -138,8 +176,9 @@ class _FastLalr:
     """lark's LALR(1) loop, leaner: the same parse table, the same per-state lexers (the
     contextual lexer's regular expressions and keyword tables) and the same tree callbacks.
 
-    It only ever returns the tree lark's parser would return for the same text; on any
-    input lark would reject it raises `_Rejected` and lark parses again to say why. The
+    It only ever returns the tree lark's parser would return for the same text; where
+    lark would reject a token it raises `_Rejected`, from which lark carries on to say
+    why (errors raised by the tree callbacks pass through as they would in lark). The
     savings: tokens are made in line, and unit reductions (`?sum: product`, ten deep for
     every atom) move the parser state without calling lark's `ExpandSingleChild`.
     """
@@ -184,13 +223,14 @@ class _FastLalr:
         values: list[Any] = []
         pos, line, line_start, size_text = 0, 1, 0, len(text)
         make = str.__new__
+        token = None
         while True:
             match, keywords, ignore, newline = lexers[states[-1]]
-            token = None
+            last, start, token = token, pos, None
             while pos < size_text:
                 m = match(text, pos)
                 if m is None:
-                    raise _Rejected
+                    raise _Rejected(text, start, last, states, values)
                 kind: str = m.lastgroup
                 value: str = m.group()
                 end: int = m.end()
@@ -214,11 +254,9 @@ class _FastLalr:
             kind = "$END" if token is None else token.type
             while True:
                 action = actions[states[-1]].get(kind)
-                if action is None:
-                    raise _Rejected
+                if action is None or (token is None and type(action) is int):
+                    raise _Rejected(text, start, last, states, values, token, token is None)
                 if type(action) is int:
-                    if token is None:
-                        raise _Rejected
                     states.append(action)
                     values.append(token)
                     break

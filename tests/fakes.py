@@ -148,7 +148,8 @@ class FakeVision:
                                polarity or "rising", 0.02, 100, 100)
 
     def autofocus(self, stage: Any, lower_mm: float, upper_mm: float, *,
-                  region: Region | None = None) -> FocusResult:
+                  region: Region | None = None,
+                  depth_of_field_mm: float | None = None) -> FocusResult:
         best = min(max(self.focus_at_mm, lower_mm), upper_mm)
         samples = []
         for position in (lower_mm, best, upper_mm):

@@ -297,3 +297,9 @@ class ProgramsAgainstAModel(RuleBasedStateMachine):
 
 TestProgramsAgainstAModel = ProgramsAgainstAModel.TestCase
 TestProgramsAgainstAModel.settings = settings(max_examples=15, stateful_step_count=25)
+
+
+def test_later_defaults_follow_an_override(tmp_path: Path) -> None:
+    outcome, _ = run_text(tmp_path, 'param W = 40 mm "width"\nparam span = W / 2 - 6.5 mm "s"\n'
+                          "x = span\nreport x\n", overrides={"W": "30mm"})
+    assert outcome.result["values"]["x"]["value"] == pytest.approx(8.5)

@@ -1,7 +1,8 @@
 """The parser's fast loop builds exactly lark's tree, and accepts exactly what lark accepts.
 
 `rotcal.syntax` parses with `_FastLalr` (lark's tables, lexers and callbacks in a leaner
-loop) and falls back to lark's own parser on any error; these tests hold the two together.
+loop) and hands over to lark's own parser where it meets an error; these tests hold the
+two together: the same trees with the same spans, and the same error messages.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from typing import Any
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from lark.exceptions import UnexpectedInput
 
 from rotcal import ast, syntax
 from rotcal.diagnostics import RotcalSyntaxError
@@ -32,8 +34,19 @@ def _fast(text: str) -> Any:
 def _outcome(run: Any, text: str) -> tuple[str, Any]:
     try:
         return "tree", run(text).model_dump()  # spans included
-    except Exception as exc:  # lark's errors, _TooDeep, _LiteralError, _Rejected
-        return "error", type(exc).__name__ if run is _lark else None
+    except Exception:  # lark's errors, _TooDeep, _LiteralError, _Rejected
+        return "error", None
+
+
+def _lark_message(text: str) -> tuple[str, int, int] | None:
+    """What `parse` said before the fast loop: lark's whole-run error, in our words."""
+    try:
+        _lark(text + "\n")
+    except UnexpectedInput as exc:
+        return syntax._describe(exc, syntax._parser()), *syntax._position(exc, text)
+    except Exception:  # nesting or literal errors: the same callbacks raise them
+        return None
+    return None
 
 
 @given(programs)
@@ -57,11 +70,17 @@ def test_fast_loop_accepts_exactly_what_lark_accepts(program: ast.Program,
     for at, insert in edits:  # "" deletes one character
         at %= len(text) + 1
         text = text[:at] + insert + text[at + (insert == ""):]
-    text += "\n"
-    fast, slow = _outcome(_fast, text), _outcome(_lark, text)
+    fast, slow = _outcome(_fast, text + "\n"), _outcome(_lark, text + "\n")
     assert fast[0] == slow[0], repr(text)
     if fast[0] == "tree":
         assert fast == slow, repr(text)
+        return
+    expected = _lark_message(text)
+    if expected is not None:  # the fast loop hands over to lark: the same error
+        with pytest.raises(RotcalSyntaxError) as caught:
+            syntax.parse(text, "f.mprog")
+        span = caught.value.diagnostic.span
+        assert (caught.value.diagnostic.message, span.line, span.column) == expected
 
 
 @pytest.mark.parametrize("enabled", [True, False])

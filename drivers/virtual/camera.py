@@ -98,6 +98,13 @@ class VirtualCamera:
     def bit_depth(self) -> int:
         return self._spec.bit_depth
 
+    @property
+    def depth_of_field_mm(self) -> float:
+        """The lens's depth of field, DOF = λ/NA² + e/(M·NA) (docs/virtual-machine.md): the
+        data-sheet figure an autofocus may use to space its first, coarse captures."""
+        na = self._spec.numerical_aperture
+        return self._spec.wavelength / na**2 + self._spec.pixel_size / na
+
     def capture_time_s(self) -> float:
         return self._spec.exposure_s + self._spec.transfer_s
 

@@ -12,6 +12,7 @@ from rotcal.vision.focus_peak import FocusPeak, fit_focus_peak, focus_peak
 from rotcal.vision.images import read_grey
 from rotcal.vision.overlay import draw_edge_overlay
 from rotcal.vision.types import (
+    CompetingEdgesError,
     EdgeMeasurement,
     FocusError,
     FocusResult,
@@ -25,6 +26,7 @@ from rotcal.vision.types import (
 
 __all__ = [
     "MEASURES",
+    "CompetingEdgesError",
     "EdgeMeasurement",
     "FocusError",
     "FocusPeak",

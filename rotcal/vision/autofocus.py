@@ -12,6 +12,7 @@ Every capture is checked for saturation; a saturated region gives FocusError.
 
 from __future__ import annotations
 
+import math
 from typing import Any, Protocol
 
 import numpy as np
@@ -74,6 +75,30 @@ def _fit(samples: list[FocusSample]) -> FocusPeak:
     return fit_focus_peak([s.position_mm for s in ordered], [s.measure for s in ordered])
 
 
+COARSE_STEP_DOF = 1.5
+"""Widest spacing of the coarse captures, in depths of field: the focus measure stands
+clearly above its floor within about a depth of field of the peak (docs/vision.md)."""
+
+
+def _coarse_peak(samples: list[FocusSample], cell_mm: float) -> FocusPeak:
+    """The coarse scan's peak: the fitted model, or, when only one or two samples stand above
+    the floor (too few to fit), the best interior sample with one cell as its half width."""
+    try:
+        return _fit(samples)
+    except FocusError:
+        ordered = sorted(samples, key=lambda s: s.position_mm)
+        values = np.array([s.measure for s in ordered])
+        top = int(np.argmax(values))
+        floor = float(np.median(values))
+        spread = float(np.median(np.abs(values - floor))) or 1e-12
+        # a lone interior maximum well clear of the floor; the fine rounds, fitted as usual,
+        # must then confirm it, so noise cannot pass for a peak here
+        if (0 < top < len(values) - 1 and values[top] - floor > 4.0 * spread
+                and values[top] > 1.3 * floor):
+            return FocusPeak(ordered[top].position_mm, cell_mm, "coarse maximum", 1)
+        raise
+
+
 def autofocus(
     stage: FocusStage,
     lower_mm: float,
@@ -83,18 +108,26 @@ def autofocus(
     measure: str = "laplacian",
     max_captures: int = 15,
     coarse: int | None = None,
+    depth_of_field_mm: float | None = None,
 ) -> FocusResult:
     """Move `stage` to best focus within [lower_mm, upper_mm] and say where that is.
 
     `coarse` captures (default: max_captures − 8, at least 5) scan the range; the rest
-    refine. The stage is never sent outside the range, ends at the best-focus position, and
-    FocusError is raised when the curve has no peak inside the range, is flat, or an image
-    is saturated.
+    refine. Given the lens's depth of field, the coarse captures are at most
+    COARSE_STEP_DOF depths of field apart, however wide the range (more captures, but a
+    peak cannot fall between two of them). The stage is never sent outside the range, ends
+    at the best-focus position, and FocusError is raised when the curve has no peak inside
+    the range, is flat, or an image is saturated.
     """
     if not upper_mm > lower_mm:
         raise FocusError(f"focus range {lower_mm} .. {upper_mm} mm is empty")
     get_measure(measure)  # fail on a bad name before anything moves
     n_coarse = coarse if coarse is not None else max(5, max_captures - 8)
+    if depth_of_field_mm is not None and depth_of_field_mm > 0:
+        needed = math.ceil((upper_mm - lower_mm) / (COARSE_STEP_DOF * depth_of_field_mm))
+        if needed > n_coarse:
+            max_captures += needed - n_coarse
+            n_coarse = needed
     if n_coarse < 3 or max_captures < n_coarse + 2:
         raise FocusError(
             f"autofocus needs at least 3 coarse captures and 2 more to refine "
@@ -105,7 +138,7 @@ def autofocus(
         _measure_at(stage, lower_mm + (i + 0.5) * cell, region, measure)
         for i in range(n_coarse)
     ]
-    peak = _fit(samples)
+    peak = _coarse_peak(samples, cell)
     for spread, count in zip(FINE_SPREADS, _round_sizes(max_captures - n_coarse), strict=False):
         half = min(spread * peak.half_width_mm, cell)
         targets = np.linspace(peak.position_mm - half, peak.position_mm + half, count)

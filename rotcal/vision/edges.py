@@ -31,6 +31,7 @@ import numpy.typing as npt
 
 from rotcal.vision.images import as_grey_2d, crop, full_scale
 from rotcal.vision.types import (
+    CompetingEdgesError,
     EdgeMeasurement,
     NoEdgeError,
     Orientation,
@@ -308,7 +309,7 @@ def measure_edge(
             f"face's texture and noise ({roughness / scale:.1%} rms)"
         )
     if found.competing:
-        raise VisionError(
+        raise CompetingEdgesError(
             "two competing edges in view (a second step at least half as strong as the "
             "first): narrow the region or give the polarity"
         )

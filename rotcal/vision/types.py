@@ -18,6 +18,10 @@ class NoEdgeError(VisionError):
     """No edge of the asked orientation (and polarity) was found."""
 
 
+class CompetingEdgesError(VisionError):
+    """Two edges of the asked orientation are in view and neither clearly wins."""
+
+
 class FocusError(VisionError):
     """No trustworthy best focus: flat curve, peak at the end of the range, saturation."""
 

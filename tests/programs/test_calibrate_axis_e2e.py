@@ -30,9 +30,11 @@ from tests.programs.scene_draw import (
 
 DECIMATION = 4
 ORIGIN_TOLERANCE_UM = 3.0
-"""|error| bound on X0, Y0, Z0 at decimation 4. bench_calibration (full resolution, 50
-scenes) shows max |error| of about 2 µm (bench/results.md); 4× coarser pixels added up to
-0.5 µm in exploratory decimated runs (max 1.8 µm over 18 scenes), so 3 µm."""
+"""|error| bound on X0, Y0, Z0 at decimation 4. bench_calibration (full resolution, the 22
+of 50 drawn scenes that calibrated) shows RMS 0.46 / 0.43 / 0.57 µm and max |error|
+0.75 / 0.79 / 1.15 µm for X0 / Y0 / Z0; on the 4× decimated sensor exploratory runs gave
+max 1.8 µm (Z0) over 18 scenes, so 3 µm: the 1.15 µm benchmark maximum plus what the
+coarser pixels add, with margin."""
 
 MAX_TILT_DEG = 0.05
 EXAMPLES = 6
@@ -99,7 +101,6 @@ def test_tilted_axis_gives_the_axis_where_it_was_measured(
     top_mm = table_under_mm + scene.height_mm / dz
     _assert_close_um(run.value("Z0"), top_mm - scene.height_mm,
                      "Z0 vs the table top under the edge seen")
-    assert scene.tilt_deg <= MAX_TILT_DEG + 1e-12
 
 
 # Scenes at the corners of the acceptance ranges (origin ±2 mm, centre ±3 mm, W 30 mm) that

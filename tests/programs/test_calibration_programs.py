@@ -55,8 +55,9 @@ def test_calibrate_axis_multiangle_finds_the_axis(tmp_path: Path) -> None:
     saved = result["calibration"]
     error_um = (np.array(saved["origin_mm"]) - truth.world.axis.origin_mm) * 1e3
     assert abs(error_um[1]) < 3  # Y0 from silhouettes
-    assert abs(error_um[2]) < 8  # Z0 from the pin's top
-    assert abs(error_um[0]) < 20  # X0 from focus on the pin's curved front
+    assert abs(error_um[2]) < 5  # Z0 from the pin's top, seen at its front
+    assert abs(error_um[0]) < 5  # X0 from focus on the front, less the band's mean depth
     direction = np.array(saved["direction"])
-    assert abs(direction[1] - truth.world.axis.direction[1]) < 1e-4  # ≈ 20″
+    # both tilt components (X from focus at two heights), each ≈ 20″
+    assert np.all(np.abs(direction[:2] - truth.world.axis.direction[:2]) < 1e-4)
     assert result["values"]["max_residual_um"]["value"] < 10
