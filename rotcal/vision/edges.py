@@ -220,9 +220,10 @@ def _robust_line(along: FloatArray, across: FloatArray, start: _Line) -> tuple[_
     used = np.ones(along.size, dtype=bool)
     for _ in range(10):
         residual = across - line.at(along)
-        mad = float(np.median(np.abs(residual[used] - np.median(residual[used]))))
+        centre = float(np.median(residual[used]))  # the start line may sit off the points
+        mad = float(np.median(np.abs(residual[used] - centre)))
         limit = max(3.0 * 1.4826 * mad, 0.02)
-        new_used = np.abs(residual) <= limit
+        new_used = np.abs(residual - centre) <= limit
         if new_used.sum() < 2:
             break
         slope, intercept = np.polyfit(along[new_used] - line.along_ref, across[new_used], 1)
@@ -231,8 +232,9 @@ def _robust_line(along: FloatArray, across: FloatArray, start: _Line) -> tuple[_
             break
         used = new_used
     residual = across - line.at(along)
-    mad = float(np.median(np.abs(residual[used] - np.median(residual[used]))))
-    used = np.abs(residual) <= max(3.0 * 1.4826 * mad, 0.02)
+    centre = float(np.median(residual[used]))
+    mad = float(np.median(np.abs(residual[used] - centre)))
+    used = np.abs(residual - centre) <= max(3.0 * 1.4826 * mad, 0.02)
     return line, used
 
 
