@@ -14,7 +14,7 @@ from rotcal.drivers.modbus_table import ModbusTable
 from .test_modbus_table import fast_settings, on_a_count
 
 MACHINES = Path(__file__).resolve().parents[2] / "programs" / "machines"
-PROCESS_TIMEOUT_S = 30.0
+PROCESS_TIMEOUT_S = 120.0  # a guard against a hang only: start-up under load can take long
 
 
 def rotcal(*args: str) -> subprocess.Popen[str]:
