@@ -89,7 +89,22 @@ def _check_pixel_size(source: str, pixel_size_mm: float) -> None:
         raise MachineError(source, f"pixel size {pixel_size_mm} mm/px must be positive")
 
 
-class OpenCVCamera:
+class _ConfiguredCamera:
+    """What every configured camera states: its frame shape and its nominal pixel size."""
+
+    _shape: tuple[int, int]
+    _pixel_size_mm: float
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self._shape
+
+    @property
+    def pixel_size_mm(self) -> float:
+        return self._pixel_size_mm
+
+
+class OpenCVCamera(_ConfiguredCamera):
     """A camera (or stream, or video file) read through `cv2.VideoCapture`.
 
     `source` is a device index or a URL/path. `exposure` and `gain` are passed to the
@@ -139,14 +154,6 @@ class OpenCVCamera:
         )
         self._shape = self.orientation.shape(raw)
 
-    @property
-    def shape(self) -> tuple[int, int]:
-        return self._shape
-
-    @property
-    def pixel_size_mm(self) -> float:
-        return self._pixel_size_mm
-
     def capture(self) -> Frame:
         ok, image = self._capture.read()
         if not ok or image is None:
@@ -190,7 +197,7 @@ def recorded_images(folder: Path) -> list[Path]:
     return sorted(images, key=_natural_key)
 
 
-class ReplayCamera:
+class ReplayCamera(_ConfiguredCamera):
     """Serves recorded images in order, one per capture, so a recorded run can be analysed again.
 
     After the last image it raises (or starts over when `loop`). Every image must have the
@@ -215,14 +222,6 @@ class ReplayCamera:
         self._next = 0
         first, _ = self._read(self.images[0])
         self._shape = self.orientation.shape((first.shape[0], first.shape[1]))
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        return self._shape
-
-    @property
-    def pixel_size_mm(self) -> float:
-        return self._pixel_size_mm
 
     def capture(self) -> Frame:
         if self._next == len(self.images):
