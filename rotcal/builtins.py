@@ -15,7 +15,16 @@ from dataclasses import dataclass
 from rotcal import fits
 from rotcal import types as t
 from rotcal.geometry import machine_to_table
-from rotcal.units import ANGLE, DIMENSIONLESS, LENGTH, PIXEL, Dimension, Quantity, power_dimension
+from rotcal.units import (
+    ANGLE,
+    DIMENSIONLESS,
+    LENGTH,
+    PIXEL,
+    Dimension,
+    Quantity,
+    display_unit,
+    power_dimension,
+)
 from rotcal.values import (
     EvalError,
     Record,
@@ -62,8 +71,6 @@ def _expect_quantity(ty: t.Type, what: str) -> Dimension | None:
 def _same_dims(dims: Sequence[Dimension | None], what: str) -> Dimension | None:
     known = {d for d in dims if d is not None}
     if len(known) > 1:
-        from rotcal.units import display_unit
-
         units = " and ".join(sorted(display_unit(d) for d in known))
         raise SignatureError(f"{what} must share one unit, not {units}")
     if len(known) == 1 and all(d is not None for d in dims):
@@ -100,14 +107,14 @@ def _list_rule(name: str, vectors: bool = True) -> TypeRule:
     return rule
 
 
-def _values(args: Sequence[Value], name: str) -> tuple[Value, ...]:
+def _values(args: Sequence[Value]) -> tuple[Value, ...]:
     if len(args) == 1 and isinstance(args[0], tuple):
         return args[0]
     return tuple(args)
 
 
 def _quantities(args: Sequence[Value], name: str, at_least: int = 1) -> list[Quantity]:
-    items = _values(args, name)
+    items = _values(args)
     if len(items) < at_least:
         raise EvalError(f"{name}() needs at least {at_least} value(s), got {len(items)}")
     out = [quantity(v, f"each value of {name}()") for v in items]
@@ -118,7 +125,7 @@ def _quantities(args: Sequence[Value], name: str, at_least: int = 1) -> list[Qua
 
 
 def _mean(args: Sequence[Value]) -> Value:
-    items = _values(args, "mean")
+    items = _values(args)
     if items and all(isinstance(v, Vector) for v in items):
         vectors = [v for v in items if isinstance(v, Vector)]
         total = vectors[0]

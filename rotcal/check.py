@@ -200,7 +200,7 @@ class _Checker:
     def run(self, overrides: Mapping[str, str]) -> str:
         name = self._header()
         self.overrides = dict(overrides)
-        self._collect(self.unit.root, top=True)
+        self._collect(self.unit.root)
         for name in self.overrides:
             hint = _suggest(name, self.params)
             self.error(f"--set {name}: the program has no parameter '{name}'{hint}",
@@ -232,7 +232,7 @@ class _Checker:
             self.error("the 'program' line comes first", headers[0].span)
         return headers[0].name if headers else self.unit.root_path.stem
 
-    def _collect(self, program: ast.Program, top: bool) -> None:
+    def _collect(self, program: ast.Program) -> None:
         """Parameters and procedures, in order, through includes (they are hoisted)."""
         for s in program.statements:
             if isinstance(s, ast.Param):
@@ -242,7 +242,7 @@ class _Checker:
             elif isinstance(s, ast.Include):
                 included = self.unit.include_of(s)
                 if included is not None:
-                    self._collect(included, top=False)
+                    self._collect(included)
 
     def _param(self, s: ast.Param) -> None:
         if s.name in self.param_spans:
