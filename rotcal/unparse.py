@@ -28,10 +28,6 @@ def unparse(program: ast.Program) -> str:
     return "".join(f"{line}\n" for line in _block(program.statements, 0))
 
 
-def unparse_expr(expr: ast.Expr) -> str:
-    return _expr(expr, 0)
-
-
 def _wrap(text: str, level: int, least: int) -> str:
     return text if level >= least else f"({text})"
 

@@ -19,7 +19,6 @@ from rotcal.units import (
     Quantity,
     add_dimension,
     display_unit,
-    lookup_unit,
     power_dimension,
 )
 
@@ -257,8 +256,3 @@ def literal(number: float, unit: str | None) -> Quantity:
         return Quantity.of(number, unit)
     except DimensionError as exc:
         raise EvalError(str(exc)) from None
-
-
-def in_unit(q: Quantity, unit: str) -> float:
-    """The magnitude of `q` in `unit` (same dimension)."""
-    return q.value / lookup_unit(unit).factor
