@@ -61,7 +61,7 @@ MAX_SEEK_STEPS = 10_000
 
 
 class FocusStage(Protocol):
-    def move_to(self, position_mm: float) -> None: ...
+    def move_to(self, position_mm: float) -> float: ...
 
     def capture(self) -> npt.NDArray[Any]: ...
 
@@ -75,7 +75,8 @@ class Vision(Protocol):
 
     def autofocus(self, stage: FocusStage, lower_mm: float, upper_mm: float, *,
                   region: PixelRegion | None = None,
-                  depth_of_field_mm: float | None = None) -> FocusResult: ...
+                  depth_of_field_mm: float | None = None,
+                  in_focus_blur_px: float | None = None) -> FocusResult: ...
 
 
 class RunError(Exception):
@@ -502,18 +503,22 @@ class Interpreter:
         region = self._region(node.region)
         stage = _AxisStage(self, node.axis, node.span)
         try:
-            # an optional camera capability: the lens's depth of field spaces the search
-            dof = getattr(self.machine.camera, "depth_of_field_mm", None)
-            result = self.vision.autofocus(stage, lower, upper, region=region,
-                                           depth_of_field_mm=dof)
+            # optional camera capabilities, lens data: the depth of field spaces the search,
+            # the in-focus blur sets the focus measure's smoothing
+            camera = self.machine.camera
+            result = self.vision.autofocus(
+                stage, lower, upper, region=region,
+                depth_of_field_mm=getattr(camera, "depth_of_field_mm", None),
+                in_focus_blur_px=getattr(camera, "in_focus_blur_px", None))
         except VisionError as exc:
             raise RunError(f"focus along {node.axis}: {exc}", node.span) from None
-        best = self.machine.axes.read(node.axis)
         self._log("focus", node.span, axis=node.axis, lower_mm=lower, upper_mm=upper,
-            best_mm=result.best_position_mm, reading_mm=best, captures=result.captures,
-            model=result.model,
+            best_mm=result.best_position_mm, reading_mm=result.final_reading_mm,
+            captures=result.captures, model=result.model,
             samples=[[s.position_mm, s.measure] for s in result.samples])
-        return Quantity(best, LENGTH)
+        # the fitted peak on the axis's scale: the reading at rest would add the axis's
+        # settling scatter and its 0.5 µm steps to every focused position
+        return Quantity(result.best_position_mm, LENGTH)
 
     def _measure(self, frame: Frame, orientation: Orientation, polarity: Polarity | None,
                  region: PixelRegion | None) -> EdgeMeasurement:
@@ -625,8 +630,9 @@ class _AxisStage:
         self.axis = axis
         self.span = span
 
-    def move_to(self, position_mm: float) -> None:
+    def move_to(self, position_mm: float) -> float:
         self.interpreter.move_axes({self.axis: position_mm}, self.span)
+        return self.interpreter.machine.axes.read(self.axis)
 
     def capture(self) -> npt.NDArray[Any]:
         return self.interpreter.grab(self.span, save=False).pixels

@@ -149,12 +149,13 @@ class FakeVision:
 
     def autofocus(self, stage: Any, lower_mm: float, upper_mm: float, *,
                   region: Region | None = None,
-                  depth_of_field_mm: float | None = None) -> FocusResult:
+                  depth_of_field_mm: float | None = None,
+                  in_focus_blur_px: float | None = None) -> FocusResult:
         best = min(max(self.focus_at_mm, lower_mm), upper_mm)
         samples = []
         for position in (lower_mm, best, upper_mm):
             stage.move_to(position)
             stage.capture()
             samples.append(FocusSample(position, 1.0 / (1.0 + abs(position - best))))
-        stage.move_to(best)
-        return FocusResult(best, tuple(samples), 3, "fake")
+        reading = stage.move_to(best)
+        return FocusResult(best, reading, tuple(samples), 3, "fake")

@@ -105,6 +105,13 @@ class VirtualCamera:
         na = self._spec.numerical_aperture
         return self._spec.wavelength / na**2 + self._spec.pixel_size / na
 
+    @property
+    def in_focus_blur_px(self) -> float:
+        """The lens's blur at best focus, σ_d = 0.21·λ/NA, in nominal pixels: the
+        data-sheet figure a focus measure may match its smoothing to (docs/vision.md)."""
+        return 0.21 * self._spec.wavelength / self._spec.numerical_aperture \
+            / self._optics.nominal_pixel_mm
+
     def capture_time_s(self) -> float:
         return self._spec.exposure_s + self._spec.transfer_s
 

@@ -6,19 +6,26 @@ Strategy (docs/vision.md, "Autofocus"):
 2. Fine, two rounds: each places half the remaining captures evenly across the current
    peak estimate ± FINE_SPREADS half widths (at half height), clamped into the range; after
    each round the peak model (F1) is fitted to every sample so far.
-3. The stage is moved to the fitted best focus and left there.
+3. The stage is moved to the fitted best focus and left there. Samples sit at the positions
+   the stage reads back, so the best focus is on the axis's own scale, between its steps.
 Every capture is checked for saturation; a saturated region gives FocusError.
 """
 
 from __future__ import annotations
 
 import math
+from functools import partial
 from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
-from rotcal.vision.focus_measures import get_measure, saturated_fraction
+from rotcal.vision.focus_measures import (
+    SMOOTHING_PX,
+    FocusMeasure,
+    get_measure,
+    saturated_fraction,
+)
 from rotcal.vision.focus_peak import FocusPeak, fit_focus_peak
 from rotcal.vision.types import FocusError, FocusResult, FocusSample, Region
 
@@ -36,7 +43,13 @@ micrometre of focus moves the measure most."""
 class FocusStage(Protocol):
     """What autofocus needs: an axis to move (mm, absolute) and a camera."""
 
-    def move_to(self, position_mm: float) -> None: ...
+    def move_to(self, position_mm: float) -> float:
+        """Move to `position_mm`; return where the axis reads it stands (mm).
+
+        A servoed axis settles near its target, not on it, and reads in steps of its
+        resolution: the samples are placed at these readings, so the fitted best focus is
+        on the axis's own scale, between its steps."""
+        ...
 
     def capture(self) -> npt.NDArray[Any]:
         """A greyscale frame taken at the current position."""
@@ -55,13 +68,12 @@ def check_not_saturated(
 
 
 def _measure_at(
-    stage: FocusStage, position_mm: float, region: Region | None, measure_name: str
+    stage: FocusStage, position_mm: float, region: Region | None, measure: FocusMeasure
 ) -> FocusSample:
-    measure = get_measure(measure_name)
-    stage.move_to(position_mm)
+    reading_mm = stage.move_to(position_mm)
     frame = stage.capture()
-    check_not_saturated(frame, region, position_mm)
-    return FocusSample(position_mm, measure(frame, region))
+    check_not_saturated(frame, region, reading_mm)
+    return FocusSample(reading_mm, measure(frame, region))
 
 
 def _round_sizes(remaining: int) -> list[int]:
@@ -71,8 +83,20 @@ def _round_sizes(remaining: int) -> list[int]:
 
 
 def _fit(samples: list[FocusSample]) -> FocusPeak:
-    ordered = sorted(samples, key=lambda s: s.position_mm)
-    return fit_focus_peak([s.position_mm for s in ordered], [s.measure for s in ordered])
+    """Fit the peak model; samples read back at one position count as their mean there."""
+    positions, where = np.unique([s.position_mm for s in samples], return_inverse=True)
+    measures = np.bincount(where, weights=[s.measure for s in samples]) / np.bincount(where)
+    return fit_focus_peak(positions.tolist(), measures.tolist())
+
+
+def matched_smoothing_px(in_focus_blur_px: float | None) -> float:
+    """The focus measure's Gaussian σ (px): the lens's own in-focus blur, when known and
+    wider than SMOOTHING_PX. Texture finer than the optics resolve is only noise; matching
+    the smoothing to the blur keeps what the lens passes (on the virtual gauge block's
+    lapped face, σ 1.5 px → 2.7 px cuts the focus scatter tenfold, docs/vision.md)."""
+    if in_focus_blur_px is None or not in_focus_blur_px > SMOOTHING_PX:
+        return SMOOTHING_PX
+    return float(in_focus_blur_px)
 
 
 COARSE_STEP_DOF = 1.5
@@ -87,7 +111,7 @@ def _coarse_peak(samples: list[FocusSample], cell_mm: float) -> FocusPeak:
         return _fit(samples)
     except FocusError:
         ordered = sorted(samples, key=lambda s: s.position_mm)
-        values = np.array([s.measure for s in ordered])
+        values = np.array([s.measure for s in ordered])  # coarse readings are cells apart
         top = int(np.argmax(values))
         floor = float(np.median(values))
         spread = float(np.median(np.abs(values - floor))) or 1e-12
@@ -109,6 +133,7 @@ def autofocus(
     max_captures: int = 15,
     coarse: int | None = None,
     depth_of_field_mm: float | None = None,
+    in_focus_blur_px: float | None = None,
 ) -> FocusResult:
     """Move `stage` to best focus within [lower_mm, upper_mm] and say where that is.
 
@@ -117,11 +142,12 @@ def autofocus(
     COARSE_STEP_DOF depths of field apart, however wide the range (more captures, but a
     peak cannot fall between two of them). The stage is never sent outside the range, ends
     at the best-focus position, and FocusError is raised when the curve has no peak inside
-    the range, is flat, or an image is saturated.
+    the range, is flat, or an image is saturated. Given the lens's blur at best focus (px),
+    the measure smooths by as much, never less than SMOOTHING_PX (matched_smoothing_px).
     """
     if not upper_mm > lower_mm:
         raise FocusError(f"focus range {lower_mm} .. {upper_mm} mm is empty")
-    get_measure(measure)  # fail on a bad name before anything moves
+    judge = partial(get_measure(measure), smoothing_px=matched_smoothing_px(in_focus_blur_px))
     n_coarse = coarse if coarse is not None else max(5, max_captures - 8)
     if depth_of_field_mm is not None and depth_of_field_mm > 0:
         needed = math.ceil((upper_mm - lower_mm) / (COARSE_STEP_DOF * depth_of_field_mm))
@@ -134,23 +160,22 @@ def autofocus(
             f"(coarse {n_coarse}, max_captures {max_captures})"
         )
     cell = (upper_mm - lower_mm) / n_coarse
-    samples = [
-        _measure_at(stage, lower_mm + (i + 0.5) * cell, region, measure)
-        for i in range(n_coarse)
-    ]
+    visited = {lower_mm + (i + 0.5) * cell for i in range(n_coarse)}
+    samples = [_measure_at(stage, target, region, judge) for target in sorted(visited)]
     peak = _coarse_peak(samples, cell)
     for spread, count in zip(FINE_SPREADS, _round_sizes(max_captures - n_coarse), strict=False):
         half = min(spread * peak.half_width_mm, cell)
         targets = np.linspace(peak.position_mm - half, peak.position_mm + half, count)
-        taken = {s.position_mm for s in samples}
-        for target in np.clip(targets, lower_mm, upper_mm):
-            if float(target) not in taken:
-                samples.append(_measure_at(stage, float(target), region, measure))
+        for target in np.unique(np.clip(targets, lower_mm, upper_mm)):
+            if float(target) not in visited:
+                visited.add(float(target))
+                samples.append(_measure_at(stage, float(target), region, judge))
         peak = _fit(samples)
     best = min(max(peak.position_mm, lower_mm), upper_mm)
-    stage.move_to(best)
+    reading = stage.move_to(best)
     return FocusResult(
         best_position_mm=best,
+        final_reading_mm=reading,
         samples=tuple(sorted(samples, key=lambda s: s.position_mm)),
         captures=len(samples),
         model=peak.model,

@@ -8,8 +8,7 @@ in `focus_peak` fits over the top of the curve, where the texture term dominates
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol
 
 import cv2
 import numpy as np
@@ -18,7 +17,12 @@ import numpy.typing as npt
 from rotcal.vision.images import as_grey_2d, crop, integer_full_scale
 from rotcal.vision.types import FocusError, Region
 
-FocusMeasure = Callable[[npt.NDArray[Any], Region | None], float]
+
+class FocusMeasure(Protocol):
+    """A sharpness figure of an image (or its region), after a Gaussian of σ smoothing_px."""
+
+    def __call__(self, image: npt.NDArray[Any], region: Region | None = None, *,
+                 smoothing_px: float = ...) -> float: ...
 
 
 SMOOTHING_PX = 1.5

@@ -36,7 +36,7 @@ KEEP_FRACTION = 0.05
 """Samples above this fraction of the way from the floor to the top enter the fit."""
 MIN_EXPLAINED = 0.85
 """A fit of (F1) must explain this share of the samples' relative scatter about a constant;
-a curve of noise alone, 15 samples, stays well under it (docs/vision.md)."""
+a curve of noise alone, 15 samples, stays under it but for about 1 in 1500 (docs/vision.md)."""
 _FLAT = (
     "focus curve is flat: no sample is clearly sharper than the rest (is the face in view, "
     "textured and lit, and the range wide enough?)"

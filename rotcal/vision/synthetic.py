@@ -253,11 +253,12 @@ class SyntheticFocusStage:
     captures: int = 0
     visited_mm: list[float] = field(default_factory=list)
 
-    def move_to(self, position_mm: float) -> None:
+    def move_to(self, position_mm: float) -> float:
         if not self.lower_mm <= position_mm <= self.upper_mm:
             raise ValueError(f"focus stage: {position_mm} mm outside its travel")
         self.position_mm = position_mm
         self.visited_mm.append(position_mm)
+        return position_mm
 
     def capture(self) -> npt.NDArray[Any]:
         self.captures += 1

@@ -62,6 +62,9 @@ class FocusResult:
     """Where focus is best along an axis, and the samples it was judged from."""
 
     best_position_mm: float
+    """the fitted peak, on the stage's own readings (not rounded to its resolution)"""
+    final_reading_mm: float
+    """what the stage read when it came to rest at best focus"""
     samples: tuple[FocusSample, ...]
     captures: int
     model: str  # name of the peak model used
