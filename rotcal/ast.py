@@ -139,6 +139,7 @@ class Focus(Expr):
     axis: Axis
     within: FocusSpan
     region: Expr | None = None
+    captures: Expr | None = None  # `captures N`: how many images the search may take
 
 
 class Edge(Expr):

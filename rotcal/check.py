@@ -37,6 +37,7 @@ from rotcal.units import (
     suffix_unit,
 )
 from rotcal.values import Record, Region, Value, Vector
+from rotcal.vision.types import MIN_FOCUS_CAPTURES
 from rotcal.walk import calls_in, descendants, names_read
 
 AXES = ("X", "Y", "Z")
@@ -957,6 +958,13 @@ def _focus_type(c: _Checker, e: ast.Focus, env: Env) -> t.Type:
         c.expect_dim(e.within.low, env, LENGTH, "a focus range")
         c.expect_dim(e.within.high, env, LENGTH, "a focus range")
     _region_arg(c, e.region, env)
+    if e.captures is not None:
+        c.expect_dim(e.captures, env, DIMENSIONLESS, "a focus's capture count")
+        count = _constant(c, e.captures)
+        if count is not None and count.dim.is_dimensionless and not (
+                float(count.value).is_integer() and count.value >= MIN_FOCUS_CAPTURES):
+            c.error(f"a focus's capture count must be a whole number of at least "
+                    f"{MIN_FOCUS_CAPTURES}, not {count}", e.captures.span)
     return t.LENGTH_T
 
 

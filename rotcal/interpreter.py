@@ -46,6 +46,8 @@ from rotcal.values import (
     whole_number,
 )
 from rotcal.vision.types import (
+    DEFAULT_FOCUS_CAPTURES,
+    MIN_FOCUS_CAPTURES,
     CompetingEdgesError,
     EdgeMeasurement,
     FocusResult,
@@ -76,7 +78,8 @@ class Vision(Protocol):
     def autofocus(self, stage: FocusStage, lower_mm: float, upper_mm: float, *,
                   region: PixelRegion | None = None,
                   depth_of_field_mm: float | None = None,
-                  in_focus_blur_px: float | None = None) -> FocusResult: ...
+                  in_focus_blur_px: float | None = None,
+                  max_captures: int = DEFAULT_FOCUS_CAPTURES) -> FocusResult: ...
 
 
 class RunError(Exception):
@@ -487,6 +490,16 @@ class Interpreter:
                            f"{kind_of(value)}", expr.span)
         return PixelRegion(value.u0, value.v0, value.u1, value.v1)
 
+    def _focus_captures(self, expr: ast.Expr | None) -> int:
+        if expr is None:
+            return DEFAULT_FOCUS_CAPTURES
+        value = self.evaluate(expr)
+        if not (isinstance(value, Quantity) and value.dim.is_dimensionless
+                and float(value.value).is_integer() and value.value >= MIN_FOCUS_CAPTURES):
+            raise RunError(f"a focus's capture count must be a whole number of at least "
+                           f"{MIN_FOCUS_CAPTURES}, not {value}", expr.span)
+        return int(value.value)
+
     def focus(self, node: ast.Focus, evaluator: Evaluator) -> Value:
         if node.axis in self.locked:
             raise RunError(f"axis {node.axis} is locked; focus needs it free", node.span)
@@ -501,6 +514,7 @@ class Interpreter:
         if upper <= lower:
             raise RunError("a focus range must have a positive width", node.span)
         region = self._region(node.region)
+        captures = self._focus_captures(node.captures)
         stage = _AxisStage(self, node.axis, node.span)
         try:
             # optional camera capabilities, lens data: the depth of field spaces the search,
@@ -509,7 +523,8 @@ class Interpreter:
             result = self.vision.autofocus(
                 stage, lower, upper, region=region,
                 depth_of_field_mm=getattr(camera, "depth_of_field_mm", None),
-                in_focus_blur_px=getattr(camera, "in_focus_blur_px", None))
+                in_focus_blur_px=getattr(camera, "in_focus_blur_px", None),
+                max_captures=captures)
         except VisionError as exc:
             raise RunError(f"focus along {node.axis}: {exc}", node.span) from None
         self._log("focus", node.span, axis=node.axis, lower_mm=lower, upper_mm=upper,

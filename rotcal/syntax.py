@@ -667,12 +667,12 @@ class _ToAst(Transformer[Token, Any]):
 
     def focus(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
-        node = _new(ast.Focus, axis=_text(c[0]), within=c[1], region=c[2],
+        node = _new(ast.Focus, axis=_text(c[0]), within=c[1], region=c[2], captures=c[3],
                     span=span)
         within = c[1]
         parts = [within.half_width] if isinstance(within, ast.AroundHere) else [within.low,
                                                                                within.high]
-        return self._expr(node, [*parts, c[2]])
+        return self._expr(node, [*parts, c[2], c[3]])
 
     def around_here(self, children: list[Any]) -> ast.AroundHere:
         span, c = _split(children)
@@ -698,6 +698,9 @@ class _ToAst(Transformer[Token, Any]):
         return _text(_split(children)[1][0])
 
     def in_region(self, children: list[Any]) -> ast.Expr:
+        return _split(children)[1][0]  # type: ignore[no-any-return]
+
+    def focus_captures(self, children: list[Any]) -> ast.Expr:
         return _split(children)[1][0]  # type: ignore[no-any-return]
 
     # --- control

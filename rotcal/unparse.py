@@ -86,7 +86,8 @@ def _focus(e: ast.Focus) -> tuple[int, str]:
         span = f"± {_at(e.within.half_width, _SUM)}"
     else:
         span = f"between {_at(e.within.low, _SUM)} and {_at(e.within.high, _SUM)}"
-    return 0, f"focus along {e.axis} within {span}{_region(e.region)}"
+    captures = "" if e.captures is None else f" captures {_expr(e.captures)}"
+    return 0, f"focus along {e.axis} within {span}{_region(e.region)}{captures}"
 
 
 def _edge(e: ast.Edge) -> tuple[int, str]:

@@ -136,6 +136,7 @@ class FakeVision:
     edge_band_mm: tuple[float, float] = (-1e9, 1e9)
     edge_offset_px: float = 3.25
     machine: FakeMachine | None = None
+    focus_captures: list[int] = field(default_factory=list)  # max_captures of each focus
 
     def measure_edge(self, image: npt.NDArray[Any], orientation: Orientation, *,
                      region: Region | None = None, polarity: Polarity | None = None,
@@ -150,7 +151,9 @@ class FakeVision:
     def autofocus(self, stage: Any, lower_mm: float, upper_mm: float, *,
                   region: Region | None = None,
                   depth_of_field_mm: float | None = None,
-                  in_focus_blur_px: float | None = None) -> FocusResult:
+                  in_focus_blur_px: float | None = None,
+                  max_captures: int = 15) -> FocusResult:
+        self.focus_captures.append(max_captures)
         best = min(max(self.focus_at_mm, lower_mm), upper_mm)
         samples = []
         for position in (lower_mm, best, upper_mm):

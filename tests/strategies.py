@@ -11,7 +11,7 @@ from rotcal.units import UNIT_NAMES
 
 KEYWORDS = frozenset("""
     program param include procedure end return move to by rotate table home lock unlock capture
-    focus along within between and edge seek until polarity in repeat as for if elif else report
+    focus along within between and captures edge seek until polarity in repeat as for if elif else report
     check assert save calibration or not true false reading vertical horizontal rising falling
     X Y Z""".split())
 
@@ -57,8 +57,8 @@ orientations = st.sampled_from(["vertical", "horizontal"])
 focus_spans = st.one_of(
     st.builds(lambda h: ast.AroundHere(half_width=h), expressions),
     st.builds(lambda lo, hi: ast.Between(low=lo, high=hi), expressions, expressions))
-focus = st.builds(lambda a, w, r: ast.Focus(axis=a, within=w, region=r), axes, focus_spans,
-                  st.none() | expressions)
+focus = st.builds(lambda a, w, r, n: ast.Focus(axis=a, within=w, region=r, captures=n), axes,
+                  focus_spans, st.none() | expressions, st.none() | expressions)
 edge = st.builds(lambda o, p, r: ast.Edge(orientation=o, polarity=p, region=r), orientations,
                  polarities, st.none() | expressions)
 seek = st.builds(lambda a, s, o, p, t: ast.Seek(axis=a, step=s, orientation=o, polarity=p,

@@ -117,6 +117,23 @@ report x1, y1, off
     assert values["off"] == {"value": 3.25, "unit": "px"}
 
 
+def test_a_focus_capture_count_reaches_the_autofocus(tmp_path: Path) -> None:
+    vision = FakeVision(focus_at_mm=120.0)
+    outcome, _ = run_text(tmp_path, """\
+n = 4
+move X to 119 mm
+a = focus along X within ± 2 mm
+b = focus along X within ± 2 mm captures 2 * n + 1
+report a, b
+c = focus along X within ± 2 mm captures n
+""", vision=vision)
+    assert vision.focus_captures == [15, 9]   # the default, then the program's
+    assert outcome.exit_code == 3 and outcome.error is not None
+    assert outcome.error["line"] == 6
+    assert "capture count must be a whole number of at least 7, not 4" in outcome.error[
+        "message"]
+
+
 def test_seek_that_runs_out_aborts_naming_the_statement(tmp_path: Path) -> None:
     machine = FakeMachine()
     vision = FakeVision(edge_band_mm=(50.0, 60.0), machine=machine)

@@ -27,7 +27,13 @@ from rotcal.vision.focus_measures import (
     saturated_fraction,
 )
 from rotcal.vision.focus_peak import FocusPeak, fit_focus_peak
-from rotcal.vision.types import FocusError, FocusResult, FocusSample, Region
+from rotcal.vision.types import (
+    DEFAULT_FOCUS_CAPTURES,
+    FocusError,
+    FocusResult,
+    FocusSample,
+    Region,
+)
 
 MAX_SATURATED_FRACTION = 0.01
 """More than this fraction of the region at full scale makes a capture unusable for focus:
@@ -130,7 +136,7 @@ def autofocus(
     *,
     region: Region | None = None,
     measure: str = "laplacian",
-    max_captures: int = 15,
+    max_captures: int = DEFAULT_FOCUS_CAPTURES,
     coarse: int | None = None,
     depth_of_field_mm: float | None = None,
     in_focus_blur_px: float | None = None,

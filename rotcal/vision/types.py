@@ -26,6 +26,12 @@ class FocusError(VisionError):
     """No trustworthy best focus: flat curve, peak at the end of the range, saturation."""
 
 
+
+DEFAULT_FOCUS_CAPTURES = 15
+"""Images an autofocus takes unless told otherwise (its coarse scan may add more)."""
+MIN_FOCUS_CAPTURES = 7
+"""The fewest an autofocus can work with: 5 coarse captures and a pair to refine."""
+
 @dataclass(frozen=True)
 class Region:
     """A rectangle of the image in pixels: columns u0 ≤ u < u1, rows v0 ≤ v < v1."""
