@@ -4,7 +4,8 @@ Full resolution (decimation 1), default noise, over N_SCENES drawn scenes inside
 acceptance ranges (tests/programs/scene_draw.py: origin ±2 mm of guess in X, Y, Z, no tilt,
 block L 15–25, H 20–40, W 30–50 mm, centre ±3 mm of the axis, yaw ±0.1°). Then the paper's
 verification, verify_gauge_block.mprog (10 lengths of the 80 mm gauge block), after our
-calibration on the first VERIFY_SCENES scenes. Two worker processes; about 12 minutes.
+calibration on the first VERIFY_SCENES scenes (all of them). Two worker processes; about 35
+minutes.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from tests.programs.scene_draw import (
 )
 
 N_SCENES = 50
-VERIFY_SCENES = 3
+VERIFY_SCENES = 50
 DRAW_SEED = 20261213
 WORKERS = 2
 UM_PER_MM = 1000.0
@@ -174,7 +175,22 @@ def _verify_section(results: list[SceneResult]) -> Section:
     section.rows.append(Row("stdev of 10 lengths (n − 1), worst scene", worst_stdev, "µm",
                             6.72, "< 1 µm", worst_stdev < 1.0,
                             note="baseline: the paper's Table 1, n − 1"))
+    within = sum(1 for r in verified
+                 if all(abs(UM_PER_MM * (x - GAUGE_NOMINAL_MM)) <= 2.0 for x in r.lengths_mm))
+    section.rows.append(Row("length error, RMS", _rms(errors_um), "µm"))
+    section.rows.append(Row("scenes with all 10 lengths within ±2 µm", float(within), "scenes",
+                            target=f"all {len(verified)}", met=within == len(verified)))
+    # a scene's mean error against twice its calibration's X0 error (length = 2·X0 − XA − XB)
+    section.rows.append(Row("scene mean error less 2·(X0 error), RMS", _rms([
+        UM_PER_MM * (_mean(r.lengths_mm) - GAUGE_NOMINAL_MM) - 2.0 * r.ours.error_um[0]
+        for r in verified if r.ours.error_um is not None]), "µm",
+        note="what remains when the calibration's X0 error is taken out"))
+    section.notes.append("lengths listed for the scenes with a length outside ±2 µm or a "
+                         "stdev over 1 µm:")
     for r in verified:
+        if all(abs(UM_PER_MM * (x - GAUGE_NOMINAL_MM)) <= 2.0 for x in r.lengths_mm) and \
+                UM_PER_MM * float(np.std(r.lengths_mm, ddof=1)) < 1.0:
+            continue
         section.notes.append(f"{_describe(r)}: lengths − 80 mm (µm) "
                              + ", ".join(f"{UM_PER_MM * (x - GAUGE_NOMINAL_MM):+.2f}"
                                          for x in r.lengths_mm)

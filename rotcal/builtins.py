@@ -443,10 +443,25 @@ def _calibration_rule(args: Sequence[t.Type]) -> t.Type:
     return t.CALIBRATION
 
 
+def _has_calibration_rule(args: Sequence[t.Type]) -> t.Type:
+    if args and not isinstance(args[0], t.StringT | t.Unknown):
+        raise SignatureError("has_calibration() takes a program name")
+    return t.BOOL
+
+
+def _camera_pixel_size_rule(args: Sequence[t.Type]) -> t.Type:
+    return t.QuantityT(LENGTH / PIXEL)
+
+
 RUNTIME_FUNCTIONS: dict[str, RuntimeFunction] = {
     "calibration": RuntimeFunction(
         "calibration", 0, 1, 'calibration(), calibration("program") or calibration(number)',
         _calibration_rule),
+    "has_calibration": RuntimeFunction(
+        "has_calibration", 0, 1, 'has_calibration() or has_calibration("program")',
+        _has_calibration_rule),
+    "camera_pixel_size": RuntimeFunction(
+        "camera_pixel_size", 0, 0, "camera_pixel_size()", _camera_pixel_size_rule),
 }
 
 

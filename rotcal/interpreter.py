@@ -456,9 +456,26 @@ class Interpreter:
         self._log("budget", s.span, **table)
 
     def call_runtime(self, node: ast.Call, args: list[Value]) -> Value:
-        """`calibration()`: the latest calibration, one program's latest, or a numbered one."""
+        """The functions that read the run's context (builtins.RUNTIME_FUNCTIONS)."""
+        if node.func == "camera_pixel_size":
+            # the camera's nominal (data-sheet) pixel size in object space, mm/px
+            return Quantity(self.machine.camera.pixel_size_mm, LENGTH / PIXEL)
         if self.store is None:
             raise RunError("no calibration store is configured for this run", node.span)
+        if node.func == "has_calibration":
+            program = args[0] if args else None
+            if program is not None and not isinstance(program, str):
+                raise RunError(f"has_calibration() takes a program name, not "
+                               f"{kind_of(program)}", node.span)
+            try:
+                return self.store.has(program)
+            except StoreError as exc:
+                raise RunError(str(exc), node.span) from None
+        return self._calibration(node, args)
+
+    def _calibration(self, node: ast.Call, args: list[Value]) -> Value:
+        """`calibration()`: the latest calibration, one program's latest, or a numbered one."""
+        assert self.store is not None
         try:
             if not args:
                 stored = self.store.latest()

@@ -52,6 +52,10 @@ class CalibrationStore(Protocol):
 
     def latest(self, program: str | None = None) -> StoredCalibration: ...
 
+    def has(self, program: str | None = None) -> bool:
+        """Whether a calibration (from `program`) is stored; a missing store holds none."""
+        ...
+
     def get(self, calibration_id: int) -> StoredCalibration: ...
 
     def history(self) -> list[StoredCalibration]: ...
@@ -125,6 +129,14 @@ class SqliteStore:
             which = "" if program is None else f" from program '{program}'"
             raise StoreError(f"the store {self.path} holds no calibration{which} yet")
         return rows[0]
+
+    def has(self, program: str | None = None) -> bool:
+        if not self.path.is_file():
+            return False
+        if program is None:
+            return bool(self._query("SELECT * FROM calibrations LIMIT 1", ()))
+        return bool(self._query("SELECT * FROM calibrations WHERE program = ? LIMIT 1",
+                                (program,)))
 
     def get(self, calibration_id: int) -> StoredCalibration:
         rows = self._query("SELECT * FROM calibrations WHERE id = ?", (calibration_id,))

@@ -11,9 +11,9 @@ from rotcal.units import UNIT_NAMES
 
 KEYWORDS = frozenset("""
     program param include procedure end return move to by rotate table home lock unlock capture
-    focus along within between and captures edge seek until polarity in repeat as for if elif else report
-    check assert save calibration or not true false reading vertical horizontal rising falling
-    X Y Z""".split())
+    focus along within between and captures edge seek until polarity in repeat as for if elif
+    else report check assert save calibration or not true false reading vertical horizontal
+    rising falling X Y Z""".split())
 
 names = st.from_regex(r"[a-z][a-z0-9_]{0,6}", fullmatch=True).filter(
     lambda n: n not in KEYWORDS and n not in UNIT_NAMES)

@@ -141,6 +141,10 @@ class VirtualAxes:
     def home(self) -> None:
         self.move_to(self._home)
 
+    def _scales(self) -> dict[str, ScaleError]:
+        """Each axis's scale error (for reveal_truth; never shown to programs)."""
+        return {n: a._scale for n, a in self._axes.items()}
+
     def _true_position_mm(self) -> np.typing.NDArray[np.float64]:
         """Where the focal point truly is (the camera reads it; never shown to programs)."""
         return np.array([self._axes[n].true_mm for n in AXIS_NAMES])

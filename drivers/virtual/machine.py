@@ -8,13 +8,14 @@ reach the truth on purpose through `reveal_truth`, never by accident.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from rotcal.drivers.virtual.axes import VirtualAxes
+from rotcal.drivers.virtual.axes import ScaleError, VirtualAxes
 from rotcal.drivers.virtual.bodies import Lighting, Material
 from rotcal.drivers.virtual.camera import Optics, VirtualCamera
 from rotcal.drivers.virtual.scene import Scene
@@ -106,9 +107,18 @@ class Truth:
     table_deg: float
     pixel_mm: float
     roll_rad: float
+    scales: Mapping[str, ScaleError]
+
+    def scale_reading_mm(self, point_mm: Sequence[float] | npt.NDArray[np.float64]
+                         ) -> tuple[float, float, float]:
+        """What the CMM's scales read with the focal point truly at `point_mm`: the
+        machine frame every calibration is made in (each axis's own scale error added)."""
+        x, y, z = (float(v) + self.scales[n].at(float(v))
+                   for n, v in zip(AXIS_NAMES, point_mm, strict=True))
+        return x, y, z
 
 
 def reveal_truth(vm: VirtualMachine) -> Truth:
     """The hidden state, for tests and benchmarks that check geometry — never for programs."""
     return Truth(vm._world, vm._axes._true_position_mm(), vm._table._true_angle_deg(),
-                 vm._optics.true_pixel_mm, vm._optics.roll_rad)
+                 vm._optics.true_pixel_mm, vm._optics.roll_rad, vm._axes._scales())

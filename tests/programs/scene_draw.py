@@ -33,7 +33,6 @@ YAW_SPREAD_DEG = 0.1  # block yaw within ± this
 THICKNESS_RANGE_MM = (15.0, 25.0)  # L, along X
 HEIGHT_RANGE_MM = (20.0, 40.0)  # H, along Z
 WIDTH_RANGE_MM = (30.0, 50.0)  # along Y
-NOMINAL_PIXEL_UM = 1.15  # the camera's k at full resolution
 GAUGE_NOMINAL_MM = 80.0  # the verification scene's gauge block length
 
 # `uniform(lo, hi)` returns a number in [lo, hi]: a hypothesis draw or a numpy one.
@@ -127,7 +126,8 @@ class Run:
 
     @property
     def machine_time_s(self) -> float:
-        return float(self.result["provenance"]["machine_time_s"])
+        # a program refused by its checks moved nothing and has no provenance
+        return float(self.result.get("provenance", {}).get("machine_time_s", 0.0))
 
     @property
     def failed_checks(self) -> list[str]:
@@ -151,19 +151,13 @@ def run_program(program: Path, scene: Path, out: Path, store: Path,
     return Run(code, result, captures)
 
 
-def pixel_override(decimation: int) -> list[str]:
-    """The calibration programs' `k` for a decimated sensor: its pixels are `decimation`
-    times larger (the programs take k as a parameter, not from the camera)."""
-    return [] if decimation == 1 else [f"k={NOMINAL_PIXEL_UM * decimation:g}um/px"]
-
-
 def calibrate(program: Path, scene: BlockScene, work: Path, decimation: int = 1) -> Run:
     """Write the scene under `work` and run a calibration program on it."""
     work.mkdir(parents=True, exist_ok=True)
     scene_file = work / "scene.toml"
     scene_file.write_text(scene.toml(), encoding="utf-8")
     return run_program(program, scene_file, work / program.stem, work / "cal.sqlite",
-                       scene.overrides() + pixel_override(decimation), decimation)
+                       scene.overrides(), decimation)
 
 
 def gauge_scene_toml(origin_mm: tuple[float, float, float], seed: int) -> str:

@@ -24,7 +24,6 @@ from tests.programs.scene_draw import (
     Run,
     calibrate,
     draw_block_scene,
-    pixel_override,
     run_program,
 )
 
@@ -134,7 +133,7 @@ def test_verification_after_calibration_passes_every_length(tmp_path: Path) -> N
     store = tmp_path / "cal.sqlite"
     scenes = PROGRAMS / "scenes"
     cal = run_program(CALIBRATE, scenes / "calibrate_axis.toml", tmp_path / "cal", store,
-                      pixel_override(DECIMATION), DECIMATION)
+                      decimation=DECIMATION)
     assert cal.exit_code == 0, cal.result.get("error")
     check = run_program(VERIFY, scenes / "verify_gauge_block.toml", tmp_path / "verify", store,
                         decimation=DECIMATION)

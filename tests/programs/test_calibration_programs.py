@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 
 from rotcal.cli import main
 from rotcal.drivers.virtual.machine import VirtualMachine, reveal_truth
@@ -16,8 +18,7 @@ from rotcal.drivers.virtual.scene import load_scene
 
 PROGRAMS = Path(__file__).resolve().parents[2] / "programs"
 DECIMATION = 4
-# the nominal pixel size and the sensor, 4× decimated
-DECIMATED = ["--set", "k=4.6um/px"]
+# the sensor, 4× decimated (the programs take k from the camera)
 SENSOR = ["--set", "width=512px", "--set", "height=384px"]
 
 
@@ -36,7 +37,7 @@ def _truth(stem: str) -> Any:
 
 
 def test_calibrate_pixel_size_finds_k_and_the_roll(tmp_path: Path) -> None:
-    result = _run(tmp_path, "calibrate_pixel_size", *DECIMATED)
+    result = _run(tmp_path, "calibrate_pixel_size")
     truth = _truth("calibrate_pixel_size")
     saved = result["calibration"]
     k = saved["pixel_size"]["value"]
@@ -45,11 +46,37 @@ def test_calibrate_pixel_size_finds_k_and_the_roll(tmp_path: Path) -> None:
     # periodic error and repeatability, see bench_multiangle)
     assert abs(truth.pixel_mm / 0.0046 - 1) > 5e-4
     assert abs(k / truth.pixel_mm - 1) < 3e-4
+    assert saved["k_ratio"]["value"] == pytest.approx(k / 0.0046, rel=1e-12)
     assert abs(saved["roll_deg"]["value"] - math.degrees(truth.roll_rad)) < 0.008
 
 
+def test_programs_measure_with_the_stored_pixel_size(tmp_path: Path) -> None:
+    """lib/pixel.mprog: the camera's nominal k until a pixel-size calibration is stored,
+    then the nominal times its ratio; at full resolution too, though it was measured 4×
+    decimated (the ratio belongs to the camera, not to the binning)."""
+    (tmp_path / "lib").mkdir()
+    shutil.copy(PROGRAMS / "lib" / "pixel.mprog", tmp_path / "lib" / "pixel.mprog")
+    program = tmp_path / "uses_k.mprog"
+    program.write_text('program "uses_k"\ninclude "lib/pixel.mprog"\nk = pixel_size()\n'
+                       "report k\n", encoding="utf-8")
+    scene = PROGRAMS / "scenes" / "calibrate_pixel_size.toml"
+
+    def k_used(name: str) -> float:
+        out = tmp_path / name
+        assert main(["run", str(program), "--scene", str(scene), "--out", str(out), "--quiet",
+                     "--store", str(tmp_path / "cal.sqlite")]) == 0
+        value: float = json.loads((out / "result.json").read_text("utf-8"))["values"]["k"][
+            "value"]
+        return value
+
+    assert k_used("before") == pytest.approx(0.00115, rel=1e-12)   # nominal, nothing stored
+    ratio = _run(tmp_path, "calibrate_pixel_size")["calibration"]["k_ratio"]["value"]
+    assert k_used("after") == pytest.approx(0.00115 * ratio, rel=1e-12)
+    assert abs(k_used("after") / _truth("calibrate_pixel_size").pixel_mm * 4 - 1) < 3e-4
+
+
 def test_calibrate_axis_multiangle_finds_the_axis(tmp_path: Path) -> None:
-    result = _run(tmp_path, "calibrate_axis_multiangle", *DECIMATED, *SENSOR,
+    result = _run(tmp_path, "calibrate_axis_multiangle", *SENSOR,
                   "--set", "angles=8")
     truth = _truth("calibrate_axis_multiangle")
     saved = result["calibration"]
@@ -61,3 +88,24 @@ def test_calibrate_axis_multiangle_finds_the_axis(tmp_path: Path) -> None:
     # both tilt components (X from focus at two heights), each ≈ 20″
     assert np.all(np.abs(direction[:2] - truth.world.axis.direction[:2]) < 1e-4)
     assert result["values"]["max_residual_um"]["value"] < 10
+
+
+def test_the_iso_10360_3_test_runs_on_the_multiangle_calibration(tmp_path: Path) -> None:
+    """The two programs on their default scenes (one true axis, tilted 0.02°), in sequence
+    through one store: the pins' centres, taken into the table frame, hardly move. At 4×
+    decimation (4.6 µm pixels) a centre scatters by about 2 µm, so the ranges stay under
+    10 µm here, not under the program's 5 µm limit (met at full resolution, bench/); before
+    FT was taken as an arc at a fixed radius, radial scatter alone made it 15 µm here."""
+    _run(tmp_path, "calibrate_axis_multiangle", *SENSOR, "--set", "angles=8")
+    out = tmp_path / "iso"
+    code = main(["run", str(PROGRAMS / "verify_axis_iso10360_3.mprog"), "--decimation",
+                 str(DECIMATION), "--out", str(out), "--quiet", "--store",
+                 str(tmp_path / "cal.sqlite"), *SENSOR])
+    result = json.loads((out / "result.json").read_text("utf-8"))
+    assert code in (0, 4), result.get("error")   # completed; a range may pass 5 µm here
+    values = result["values"]
+    for name in ("FR_um", "FT_um", "FA_um"):
+        assert values[name]["unit"] == "µm"
+        assert 0 < values[name]["value"] < 10
+    used = result["provenance"]["calibrations_used"]
+    assert {u["program"] for u in used} == {"calibrate_axis_multiangle"}

@@ -36,6 +36,17 @@ def test_readings_are_quantised_to_half_a_micrometre(target: dict[str, float], e
         assert abs(reading - value) <= RESOLUTION_MM / 2 + (0.002 if errors else 1e-12)
 
 
+@given(targets, st.integers(0, 2 ** 32))
+def test_the_truth_tells_what_the_scales_read_at_the_true_position(
+        target: dict[str, float], seed: int) -> None:
+    vm = machine(scene_text(seed=seed), decimation=16)
+    vm.axes.move_to(target)
+    truth = reveal_truth(vm)
+    expected = truth.scale_reading_mm(truth.focal_point_mm)
+    for name, value in zip("XYZ", expected, strict=True):
+        assert abs(vm.axes.read(name) - value) <= RESOLUTION_MM / 2 + 1e-9
+
+
 @given(st.sampled_from(["X", "Y", "Z"]), st.sampled_from(["below", "above", "nan"]),
        st.floats(1e-6, 1000.0))
 def test_a_target_past_a_limit_moves_nothing(axis: str, where: str, by_mm: float) -> None:
