@@ -32,7 +32,6 @@ DECIMATION = 1
 WORKERS = 2
 DRAW_SEED = 20261213
 _NOMINAL = (204.8328, 278.4686, -10.2804)
-_ANGLES = ["--set", "angles=8"]
 _PIN = ('[[objects]]\nkind = "cylinder"\nname = "pin"\nsize = [1.5, 25.0]\n'
         "position = [11.0, 6.0]\n")
 _BACKLIT = "[light]\ncoaxial = 0.3\ndiffuse = 0.05\nbacklight = 0.8"
@@ -51,7 +50,7 @@ def _scene(path: Path, rng: np.random.Generator, seed: int, objects: str, light:
     return path
 
 
-def _run(program: str, scene: Path, out: Path, extra: list[str]) -> dict[str, Any]:
+def _run(program: str, scene: Path, out: Path, extra: tuple[str, ...] = ()) -> dict[str, Any]:
     code = main(["run", str(PROGRAMS / f"{program}.mprog"), "--scene", str(scene),
                  "--decimation", str(DECIMATION), "--out", str(out), "--quiet",
                  "--store", str(out.parent / "cal.sqlite"), *extra])
@@ -91,7 +90,7 @@ def _one(index: int) -> SceneResult:
         tmp = Path(folder)
         scene = _scene(tmp / "pin.toml", rng, seed, _PIN, _BACKLIT)
         out = tmp / "multi"
-        multi = _run("calibrate_axis_multiangle", scene, out, _ANGLES)
+        multi = _run("calibrate_axis_multiangle", scene, out)
         truth = reveal_truth(VirtualMachine(load_scene(scene), decimation=DECIMATION))
         fields: dict[str, Any] = {}
         if multi["exit_code"] != 0:
@@ -112,7 +111,7 @@ def _one(index: int) -> SceneResult:
             fields["multi_captures"] = _captures(multi, out)
         scene = _scene(tmp / "block.toml", rng, seed, _BLOCK, "")
         out = tmp / "pixel"
-        pixel = _run("calibrate_pixel_size", scene, out, [])
+        pixel = _run("calibrate_pixel_size", scene, out)
         truth = reveal_truth(VirtualMachine(load_scene(scene), decimation=DECIMATION))
         if pixel["exit_code"] != 0:
             failures.append(f"scene {index} pixel size: exit {pixel['exit_code']}: "

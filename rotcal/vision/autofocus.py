@@ -3,9 +3,11 @@
 Strategy (docs/vision.md, "Autofocus"):
 1. Coarse: `coarse` captures at the centres of equal cells of [lower, upper], so no
    capture sits on the ends and a peak anywhere inside shows up at one sample at least.
-2. Fine, two rounds: each places half the remaining captures evenly across the current
-   peak estimate ± FINE_SPREADS half widths (at half height), clamped into the range; after
-   each round the peak model (F1) is fitted to every sample so far.
+2. Fine, up to three rounds: each places its captures evenly across ± FINE_SPREADS half
+   widths (at half height), no farther than FINE_REACH_CELLS coarse cells, of the coarse
+   capture nearest the peak (the first round) or the fitted peak (the later ones), clamped
+   into the range; after each round the peak model (F1) is fitted to
+   every sample so far.
 3. The stage is moved to the fitted best focus and left there. Samples sit at the positions
    the stage reads back, so the best focus is on the axis's own scale, between its steps.
 Every capture is checked for saturation; a saturated region gives FocusError.
@@ -44,6 +46,14 @@ FINE_SPREADS = (2.5, 1.25, 1.0)
 """Half-extent of each fine round's captures, in half widths at half height of the current
 fit: the first spans the whole top of the curve, the second its steep flanks, where a
 micrometre of focus moves the measure most."""
+
+FINE_REACH_CELLS = (0.5, 1.0, 1.0)
+"""The most each fine round reaches, in coarse cells. The first, about the coarse capture
+nearest the peak, reaches half a cell, so that its captures fall between the coarse ones
+rather than on them: capped at a whole cell about the peak, a pair of them could repeat two
+coarse positions and leave the five-parameter model (F1) five distinct points (30 µm off on
+the virtual pin with 7 captures; docs/vision.md has the synthetic stage's figures). The later
+rounds, about the fitted peak, reach a cell."""
 
 
 class FocusStage(Protocol):
@@ -169,14 +179,20 @@ def autofocus(
     visited = {lower_mm + (i + 0.5) * cell for i in range(n_coarse)}
     samples = [_measure_at(stage, target, region, judge) for target in sorted(visited)]
     peak = _coarse_peak(samples, cell)
-    for spread, count in zip(FINE_SPREADS, _round_sizes(max_captures - n_coarse), strict=False):
-        half = min(spread * peak.half_width_mm, cell)
-        targets = np.linspace(peak.position_mm - half, peak.position_mm + half, count)
+    rounds = zip(FINE_SPREADS, FINE_REACH_CELLS, _round_sizes(max_captures - n_coarse),
+                 strict=False)
+    # the first round about the coarse capture nearest the peak, so that it falls between
+    # the coarse captures; the later ones about the fitted peak
+    centre = lower_mm + (min(int((peak.position_mm - lower_mm) / cell), n_coarse - 1) + 0.5) * cell
+    for spread, reach, count in rounds:
+        half = min(spread * peak.half_width_mm, reach * cell)
+        targets = np.linspace(centre - half, centre + half, count)
         for target in np.unique(np.clip(targets, lower_mm, upper_mm)):
             if float(target) not in visited:
                 visited.add(float(target))
                 samples.append(_measure_at(stage, float(target), region, judge))
         peak = _fit(samples)
+        centre = peak.position_mm
     best = min(max(peak.position_mm, lower_mm), upper_mm)
     reading = stage.move_to(best)
     return FocusResult(

@@ -1,7 +1,8 @@
 """calibrate_axis.mprog and verify_gauge_block.mprog end to end on the virtual machine.
 
 Scenes are drawn inside issue 5's acceptance ranges (tests/programs/scene_draw.py), with the
-VM's default noise, on a 4× decimated sensor (512 × 384 px, same field; k set to 4.6 µm/px).
+VM's default noise, on a 4× decimated sensor (512 × 384 px, same field; the programs take
+k from the camera, 4.6 µm/px).
 The truth is the scene each test writes.
 """
 

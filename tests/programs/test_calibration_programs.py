@@ -11,6 +11,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rotcal.cli import main
 from rotcal.drivers.virtual.machine import VirtualMachine, reveal_truth
@@ -18,13 +20,14 @@ from rotcal.drivers.virtual.scene import load_scene
 
 PROGRAMS = Path(__file__).resolve().parents[2] / "programs"
 DECIMATION = 4
+FINE = 2  # the multi-angle test's decimation: 2.3 µm pixels, captures about 4× dearer
 # the sensor, 4× decimated (the programs take k from the camera)
 SENSOR = ["--set", "width=512px", "--set", "height=384px"]
 
 
-def _run(tmp: Path, stem: str, *extra: str) -> dict[str, Any]:
+def _run(tmp: Path, stem: str, *extra: str, decimation: int = DECIMATION) -> dict[str, Any]:
     out = tmp / stem
-    code = main(["run", str(PROGRAMS / f"{stem}.mprog"), "--decimation", str(DECIMATION),
+    code = main(["run", str(PROGRAMS / f"{stem}.mprog"), "--decimation", str(decimation),
                  "--out", str(out), "--quiet", "--store", str(tmp / "cal.sqlite"), *extra])
     result: dict[str, Any] = json.loads((out / "result.json").read_text("utf-8"))
     assert code == 0, result.get("error")
@@ -76,8 +79,7 @@ def test_programs_measure_with_the_stored_pixel_size(tmp_path: Path) -> None:
 
 
 def test_calibrate_axis_multiangle_finds_the_axis(tmp_path: Path) -> None:
-    result = _run(tmp_path, "calibrate_axis_multiangle", *SENSOR,
-                  "--set", "angles=8")
+    result = _run(tmp_path, "calibrate_axis_multiangle", *SENSOR)
     truth = _truth("calibrate_axis_multiangle")
     saved = result["calibration"]
     error_um = (np.array(saved["origin_mm"]) - truth.world.axis.origin_mm) * 1e3
@@ -96,7 +98,7 @@ def test_the_iso_10360_3_test_runs_on_the_multiangle_calibration(tmp_path: Path)
     decimation (4.6 µm pixels) a centre scatters by about 2 µm, so the ranges stay under
     10 µm here, not under the program's 5 µm limit (met at full resolution, bench/); before
     FT was taken as an arc at a fixed radius, radial scatter alone made it 15 µm here."""
-    _run(tmp_path, "calibrate_axis_multiangle", *SENSOR, "--set", "angles=8")
+    _run(tmp_path, "calibrate_axis_multiangle", *SENSOR)
     out = tmp_path / "iso"
     code = main(["run", str(PROGRAMS / "verify_axis_iso10360_3.mprog"), "--decimation",
                  str(DECIMATION), "--out", str(out), "--quiet", "--store",
@@ -109,3 +111,45 @@ def test_the_iso_10360_3_test_runs_on_the_multiangle_calibration(tmp_path: Path)
         assert 0 < values[name]["value"] < 10
     used = result["provenance"]["calibrations_used"]
     assert {u["program"] for u in used} == {"calibrate_axis_multiangle"}
+
+
+GUESS_MM = (204.8, 278.5, -10.3)   # the multi-angle program's default guess
+
+
+@st.composite
+def tilted_pin_scenes(draw: st.DrawFn) -> str:
+    """A scene of the multi-angle program's pin: the true origin within ±2 mm of `guess`,
+    the axis tilted by up to 0.05° in any azimuth, the pin within ±0.5 mm of where the
+    program expects it, and a seed (scales, repeatability, pixel size, roll, noise)."""
+    origin = [g + draw(st.floats(-2.0, 2.0)) for g in GUESS_MM]
+    tilt = math.radians(draw(st.floats(0.0, 0.05)))
+    azimuth = draw(st.floats(0.0, 2 * math.pi))
+    direction = [math.sin(tilt) * math.cos(azimuth), math.sin(tilt) * math.sin(azimuth),
+                 math.cos(tilt)]
+    place = [11.0 + draw(st.floats(-0.5, 0.5)), 6.0 + draw(st.floats(-0.5, 0.5))]
+    seed = draw(st.integers(0, 2**31 - 1))
+    return (f"seed = {seed}\n[axis]\norigin = {origin}\ndirection = {direction}\n"
+            "[light]\ncoaxial = 0.3\ndiffuse = 0.05\nbacklight = 0.8\n"
+            '[[objects]]\nkind = "cylinder"\nname = "pin"\nsize = [1.5, 25.0]\n'
+            f"position = {place}\n")
+
+
+@settings(max_examples=3)
+@given(scene=tilted_pin_scenes())
+def test_the_multiangle_calibration_recovers_origin_and_tilt(
+        scene: str, tmp_path_factory: pytest.TempPathFactory) -> None:
+    """On a 2× decimated sensor (1024 × 768 px): within 3 µm on each origin component and
+    20″ on the direction (bench/ has the full-resolution figures)."""
+    tmp = tmp_path_factory.mktemp("multi")
+    scene_path = tmp / "scene.toml"
+    scene_path.write_text(scene, encoding="utf-8")
+    result = _run(tmp, "calibrate_axis_multiangle", "--set", "width=1024px", "--set",
+                  "height=768px", "--scene", str(scene_path),
+                  decimation=FINE)
+    truth = reveal_truth(VirtualMachine(load_scene(scene_path), decimation=FINE))
+    saved = result["calibration"]
+    error_um = (np.array(saved["origin_mm"]) - truth.world.axis.origin_mm) * 1e3
+    assert np.all(np.abs(error_um) < 3), error_um
+    cos_error = float(np.array(saved["direction"]) @ truth.world.axis.direction)
+    tilt_error_arcsec = math.degrees(math.acos(min(1.0, cos_error))) * 3600
+    assert tilt_error_arcsec < 20, tilt_error_arcsec

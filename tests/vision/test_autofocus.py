@@ -78,3 +78,17 @@ def test_a_range_of_half_the_depth_of_field_still_focuses() -> None:
     result = autofocus(stage, 10.9, 11.1)
     assert result.best_position_mm == pytest.approx(11.03, abs=0.005)
     assert all(10.9 <= x <= 11.1 for x in stage.visited_mm)
+
+
+@settings(max_examples=10)
+@given(focus_mm=st.floats(10.9, 11.1), seed=st.integers(0, 1000))
+def test_seven_captures_are_seven_positions(focus_mm: float, seed: int) -> None:
+    """The fewest captures a program may ask for: the fine pair falls between the coarse
+    captures, never on one, so the five-parameter peak model has seven points to fit."""
+    stage = _stage(focus_mm, seed)
+    result = autofocus(stage, 10.7, 11.3, max_captures=7)
+    positions = np.array([s.position_mm for s in result.samples])
+    cell_mm = 0.6 / 5
+    assert result.captures == 7
+    assert np.min(np.diff(positions)) > cell_mm / 4
+    assert result.best_position_mm == pytest.approx(focus_mm, abs=0.004)
