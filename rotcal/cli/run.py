@@ -154,12 +154,18 @@ def _summary(outcome: RunOutcome, out: Path, stream: TextIO) -> None:
               file=stream)
 
 
+def _number(value: float) -> str:
+    """Six decimals; a small non-zero value keeps four significant digits instead (an
+    uncertainty of 3e-8 mm/px must not print as 0.000000)."""
+    return f"{value:.6f}" if value == 0 or abs(value) >= 1e-3 else f"{value:.4g}"
+
+
 def _shown(entry: dict[str, Any]) -> str:
     value, unit = entry["value"], entry.get("unit")
     if isinstance(value, float):
-        text = f"{value:.6f}"
+        text = _number(value)
     elif isinstance(value, list) and all(isinstance(v, float) for v in value):
-        text = "(" + ", ".join(f"{v:.6f}" for v in value) + ")"
+        text = "(" + ", ".join(_number(v) for v in value) + ")"
     else:
         text = str(value)
     return text if unit in (None, "1") else f"{text} {unit}"

@@ -115,3 +115,17 @@ def test_help_for_every_command(capsys: pytest.CaptureFixture[str]) -> None:
             main(command)
         assert info.value.code == 0
     assert "--set" in capsys.readouterr().out
+
+
+def test_small_values_print_with_their_digits(tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    """Six decimals hide a value under a micrometre in mm: it keeps its digits instead."""
+    text = ('program "small"\nu = 3.217e-8 mm\nv = (0 mm, 0.25 mm, 2e-5 mm)\nw = 0.5 mm\n'
+            "report u, v, w\n")
+    program = tmp_path / "small.mprog"
+    program.write_text(text, encoding="utf-8")
+    assert main(["run", str(program), "--out", str(tmp_path / "out")]) == 0
+    shown = capsys.readouterr().out
+    assert "u = 3.217e-08 mm" in shown
+    assert "v = (0.000000, 0.250000, 2e-05) mm" in shown
+    assert "w = 0.500000 mm" in shown
