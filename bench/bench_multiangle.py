@@ -25,6 +25,7 @@ from bench.common import Row, Section
 from rotcal.cli import main
 from rotcal.drivers.virtual.machine import VirtualMachine, reveal_truth
 from rotcal.drivers.virtual.scene import load_scene
+from tests.programs.scene_draw import BACKLIT, draw_direction, pin_toml, scene_toml
 
 PROGRAMS = Path(__file__).resolve().parents[1] / "programs"
 SCENES = 50
@@ -32,21 +33,14 @@ DECIMATION = 1
 WORKERS = 2
 DRAW_SEED = 20261213
 _NOMINAL = (204.8328, 278.4686, -10.2804)
-_PIN = ('[[objects]]\nkind = "cylinder"\nname = "pin"\nsize = [1.5, 25.0]\n'
-        "position = [11.0, 6.0]\n")
-_BACKLIT = "[light]\ncoaxial = 0.3\ndiffuse = 0.05\nbacklight = 0.8"
 _BLOCK = ('[[objects]]\nkind = "cuboid"\nsize = [20.0, 40.0, 30.0]\nposition = [1.0, 1.5]\n'
           "yaw_deg = 0.005\n")
 
 
 def _scene(path: Path, rng: np.random.Generator, seed: int, objects: str, light: str) -> Path:
     origin = [c + float(rng.uniform(-1.0, 1.0)) for c in _NOMINAL]
-    tilt = math.radians(float(rng.uniform(0.0, 0.05)))
-    azimuth = float(rng.uniform(0.0, 2 * math.pi))
-    direction = [math.sin(tilt) * math.cos(azimuth), math.sin(tilt) * math.sin(azimuth),
-                 math.cos(tilt)]
-    path.write_text(f"seed = {seed}\n[axis]\norigin = {origin}\ndirection = {direction}\n"
-                    f"{light}\n{objects}\n", encoding="utf-8")
+    direction = draw_direction(lambda lo, hi: float(rng.uniform(lo, hi)), 0.05)
+    path.write_text(scene_toml(seed, origin, direction, light, objects), encoding="utf-8")
     return path
 
 
@@ -88,7 +82,7 @@ def _one(index: int) -> SceneResult:
     failures: list[str] = []
     with tempfile.TemporaryDirectory() as folder:
         tmp = Path(folder)
-        scene = _scene(tmp / "pin.toml", rng, seed, _PIN, _BACKLIT)
+        scene = _scene(tmp / "pin.toml", rng, seed, pin_toml(), BACKLIT)
         out = tmp / "multi"
         multi = _run("calibrate_axis_multiangle", scene, out)
         truth = reveal_truth(VirtualMachine(load_scene(scene), decimation=DECIMATION))

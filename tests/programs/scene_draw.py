@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -86,13 +86,38 @@ class BlockScene:
         return ox + t * dx, oy + t * dy
 
 
+def draw_direction(uniform: Uniform, max_tilt_deg: float) -> tuple[float, float, float]:
+    """An axis direction tilted from +Z by up to `max_tilt_deg`, in any azimuth (+Z, and
+    nothing drawn, when that is 0)."""
+    if max_tilt_deg <= 0:
+        return (0.0, 0.0, 1.0)
+    tilt_rad = math.radians(uniform(0.0, max_tilt_deg))
+    azimuth_rad = uniform(0.0, 2 * math.pi)
+    return (math.sin(tilt_rad) * math.cos(azimuth_rad),
+            math.sin(tilt_rad) * math.sin(azimuth_rad), math.cos(tilt_rad))
+
+
+# The multi-angle program's scene: its pin (default place, table frame at 0°), backlit.
+BACKLIT = "[light]\ncoaxial = 0.3\ndiffuse = 0.05\nbacklight = 0.8\n"
+PIN_PLACE_MM = (11.0, 6.0)
+
+
+def pin_toml(place_mm: tuple[float, float] = PIN_PLACE_MM) -> str:
+    return ('[[objects]]\nkind = "cylinder"\nname = "pin"\nsize = [1.5, 25.0]\n'
+            f"position = [{place_mm[0]!r}, {place_mm[1]!r}]\n")
+
+
+def scene_toml(seed: int, origin_mm: Sequence[float], direction: Sequence[float],
+               light: str, objects: str) -> str:
+    """A scene file: the seed, the true axis, a `[light]` section (or "") and objects."""
+    return (f"seed = {seed}\n[axis]\norigin = {[float(v) for v in origin_mm]}\n"
+            f"direction = {[float(v) for v in direction]}\n{light}{objects}")
+
+
 def draw_block_scene(uniform: Uniform, seed: int, max_tilt_deg: float = 0.0) -> BlockScene:
     """One scene inside the acceptance ranges; a tilt of up to `max_tilt_deg` if asked."""
     origin = tuple(g + uniform(-ORIGIN_SPREAD_MM, ORIGIN_SPREAD_MM) for g in GUESS_MM)
-    tilt_rad = math.radians(uniform(0.0, max_tilt_deg)) if max_tilt_deg > 0 else 0.0
-    azimuth_rad = uniform(0.0, 2 * math.pi) if max_tilt_deg > 0 else 0.0
-    direction = (math.sin(tilt_rad) * math.cos(azimuth_rad),
-                 math.sin(tilt_rad) * math.sin(azimuth_rad), math.cos(tilt_rad))
+    direction = draw_direction(uniform, max_tilt_deg)
     scene = BlockScene(
         seed=seed,
         origin_mm=(origin[0], origin[1], origin[2]),

@@ -17,6 +17,15 @@ from hypothesis import strategies as st
 from rotcal.cli import main
 from rotcal.drivers.virtual.machine import VirtualMachine, reveal_truth
 from rotcal.drivers.virtual.scene import load_scene
+from tests.programs.scene_draw import (
+    BACKLIT,
+    GUESS_MM,
+    ORIGIN_SPREAD_MM,
+    PIN_PLACE_MM,
+    draw_direction,
+    pin_toml,
+    scene_toml,
+)
 
 PROGRAMS = Path(__file__).resolve().parents[2] / "programs"
 DECIMATION = 4
@@ -113,25 +122,19 @@ def test_the_iso_10360_3_test_runs_on_the_multiangle_calibration(tmp_path: Path)
     assert {u["program"] for u in used} == {"calibrate_axis_multiangle"}
 
 
-GUESS_MM = (204.8, 278.5, -10.3)   # the multi-angle program's default guess
-
-
 @st.composite
 def tilted_pin_scenes(draw: st.DrawFn) -> str:
     """A scene of the multi-angle program's pin: the true origin within ±2 mm of `guess`,
     the axis tilted by up to 0.05° in any azimuth, the pin within ±0.5 mm of where the
     program expects it, and a seed (scales, repeatability, pixel size, roll, noise)."""
-    origin = [g + draw(st.floats(-2.0, 2.0)) for g in GUESS_MM]
-    tilt = math.radians(draw(st.floats(0.0, 0.05)))
-    azimuth = draw(st.floats(0.0, 2 * math.pi))
-    direction = [math.sin(tilt) * math.cos(azimuth), math.sin(tilt) * math.sin(azimuth),
-                 math.cos(tilt)]
-    place = [11.0 + draw(st.floats(-0.5, 0.5)), 6.0 + draw(st.floats(-0.5, 0.5))]
+    def uniform(lo: float, hi: float) -> float:
+        return draw(st.floats(lo, hi))
+
+    origin = [g + uniform(-ORIGIN_SPREAD_MM, ORIGIN_SPREAD_MM) for g in GUESS_MM]
+    direction = draw_direction(uniform, 0.05)
+    place = (PIN_PLACE_MM[0] + uniform(-0.5, 0.5), PIN_PLACE_MM[1] + uniform(-0.5, 0.5))
     seed = draw(st.integers(0, 2**31 - 1))
-    return (f"seed = {seed}\n[axis]\norigin = {origin}\ndirection = {direction}\n"
-            "[light]\ncoaxial = 0.3\ndiffuse = 0.05\nbacklight = 0.8\n"
-            '[[objects]]\nkind = "cylinder"\nname = "pin"\nsize = [1.5, 25.0]\n'
-            f"position = {place}\n")
+    return scene_toml(seed, origin, direction, BACKLIT, pin_toml(place))
 
 
 @settings(max_examples=3)
