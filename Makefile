@@ -1,5 +1,5 @@
 # make demo: set up .venv and run the main job (a calibration on the virtual machine)
-# make test: set up .venv and run lint, types and the tests
+# make test: set up .venv, install mbpoll and chromium if missing, run lint, types and the tests
 # make bench: run the benchmarks, figures into bench/results.json and bench/results.md
 PYTHON ?= python3
 VENV := .venv
@@ -28,6 +28,7 @@ lint: $(STAMP)
 	$(BIN)/mypy
 
 test: lint
+	bash .ci/install-system-packages.sh
 	$(BIN)/pytest
 
 bench: $(STAMP)

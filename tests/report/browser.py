@@ -22,8 +22,8 @@ def chromium() -> str:
     """The browser's path; a missing browser fails the test (CI installs it), never skips."""
     found = str(CHROMIUM) if CHROMIUM.exists() else shutil.which("chromium")
     if found is None:
-        pytest.fail("chromium is not installed: run .ci/install-chromium.sh (as root) — the "
-                    "report's browser test needs /usr/bin/chromium", pytrace=False)
+        pytest.fail("chromium is not installed: run .ci/install-system-packages.sh (make test "
+                    "does) — the report's browser test needs /usr/bin/chromium", pytrace=False)
     return found
 
 
