@@ -7,11 +7,10 @@ verification, verify_gauge_block.mprog (10 lengths of the 80 mm gauge block), af
 calibration on the first VERIFY_SCENES scenes (all of them). Two worker processes; about 45
 minutes.
 
-The verification scene has its own seed, and to the virtual machine a seed is a machine (its
-scale errors, pixel size, roll): the calibration is made on one machine and verified on
-another. The section says how much of each length that swap is, from the truth of both, and
-gives the lengths as the calibration's own machine would have measured them beside the raw
-ones; with the CMM's own X-scale error over the gauge, which no axis calibration can remove.
+The verification runs on the calibration's machine: its scene takes the calibration scene's
+seed as its machine seed (the same scales, pixel size and roll) and a seed of its own for the
+run's noise. The section also gives, from the truth, the CMM's own X-scale error over the
+gauge, which no axis calibration can remove, and each length with that error taken out.
 """
 
 from __future__ import annotations
@@ -68,8 +67,7 @@ class SceneResult:
     paper: Outcome
     lengths_mm: tuple[float, ...]  # empty unless this scene was verified
     verify_failure: str
-    swap_um: float  # 2·(e_cal(X0) − e_gauge(X0)): the two machines' X scales at the axis
-    x_scale_um: float  # 2·e(X0) − e(XA) − e(XB) on the gauge's machine: its own scale error
+    x_scale_um: float  # 2·e(X0) − e(XA) − e(XB): the CMM's own X-scale error over the gauge
 
 
 def _outcome(run: Run, scene: BlockScene) -> Outcome:
@@ -92,19 +90,15 @@ def _scene(index: int) -> BlockScene:
     return draw_block_scene(lambda lo, hi: float(rng.uniform(lo, hi)), seed=1000 + index)
 
 
-def _x_scale_terms(work: Path, origin_x_mm: float) -> tuple[float, float]:
-    """(swap, own) in µm: how a length 2·X0 − XA − XB is moved by the calibration's machine
-    and the gauge's machine reading X0 differently, and by the gauge machine's X scale
-    between X0 and the faces (both come to X0 − L/2 ∓ the gauge's offset, turned by 180°)."""
-    cal = reveal_truth(VirtualMachine(load_scene(work / "scene.toml"))).scales["X"].at
+def _own_x_scale_um(work: Path, origin_x_mm: float) -> float:
+    """How the CMM's X scale moves a length 2·X0 − XA − XB, µm: its error at X0 against its
+    error at the two faces (both come to X0 − L/2 ∓ the gauge's offset, turned by 180°)."""
     gauge_scene = load_scene(work / "gauge.toml")
-    gauge = reveal_truth(VirtualMachine(gauge_scene)).scales["X"].at
+    error = reveal_truth(VirtualMachine(gauge_scene)).scales["X"].at
     offset = gauge_scene.objects[0].position[0]
     faces = (origin_x_mm - GAUGE_NOMINAL_MM / 2 + offset, origin_x_mm - GAUGE_NOMINAL_MM / 2
              - offset)
-    swap = 2.0 * (cal(origin_x_mm) - gauge(origin_x_mm))
-    own = 2.0 * gauge(origin_x_mm) - gauge(faces[0]) - gauge(faces[1])
-    return UM_PER_MM * swap, UM_PER_MM * own
+    return UM_PER_MM * (2.0 * error(origin_x_mm) - error(faces[0]) - error(faces[1]))
 
 
 def _one(index: int) -> SceneResult:
@@ -116,16 +110,16 @@ def _one(index: int) -> SceneResult:
         ours = _outcome(ours_run, scene)
         lengths: tuple[float, ...] = ()
         verify_failure = ""
-        swap_um = x_scale_um = math.nan
+        x_scale_um = math.nan
         if index < VERIFY_SCENES and ours.error_um is not None:
             check = verify(scene, work, seed=5000 + index)
             lengths = tuple(float(v) for v in check.result["values"].get("lengths", {})
                             .get("value", []))
             if check.exit_code != 0:
                 verify_failure = f"exit {check.exit_code}: {check.result.get('error')}"
-            swap_um, x_scale_um = _x_scale_terms(work, scene.origin_mm[0])
+            x_scale_um = _own_x_scale_um(work, scene.origin_mm[0])
         paper = _outcome(calibrate(CALIBRATE_PAPER, scene, work), scene)
-    return SceneResult(index, scene, ours, paper, lengths, verify_failure, swap_um, x_scale_um)
+    return SceneResult(index, scene, ours, paper, lengths, verify_failure, x_scale_um)
 
 
 def _rms(xs: list[float]) -> float:
@@ -212,25 +206,15 @@ def _verify_section(results: list[SceneResult]) -> Section:
         UM_PER_MM * (_mean(r.lengths_mm) - GAUGE_NOMINAL_MM) - 2.0 * r.ours.error_um[0]
         for r in verified if r.ours.error_um is not None]), "µm",
         note="what remains when the calibration's X0 error is taken out"))
-    section.rows.append(Row("two machines' X scales at X0, 2·(e_cal − e_gauge), RMS",
-                            _rms([r.swap_um for r in verified]), "µm",
-                            note="the bench's swap of machines (module docstring)"))
-    section.rows.append(Row("the gauge machine's own X scale, 2·e(X0) − e(XA) − e(XB), RMS",
+    section.rows.append(Row("the CMM's own X scale, 2·e(X0) − e(XA) − e(XB), RMS",
                             _rms([r.x_scale_um for r in verified]), "µm",
                             note="the CMM's error over the gauge: no axis calibration sees it"))
-    same = [UM_PER_MM * (x - GAUGE_NOMINAL_MM) - r.swap_um for r in verified
+    rest = [UM_PER_MM * (x - GAUGE_NOMINAL_MM) - r.x_scale_um for r in verified
             for x in r.lengths_mm]
-    worst_same = _max_abs(same)
-    section.rows.append(Row("length error on the calibration's own machine, max |·|",
-                            worst_same, "µm", target="within ±2 µm", met=worst_same <= 2.0,
-                            note="each length less the swap"))
-    section.rows.append(Row("length error on the calibration's own machine, RMS", _rms(same),
-                            "µm"))
-    within_same = sum(1 for r in verified if all(
-        abs(UM_PER_MM * (x - GAUGE_NOMINAL_MM) - r.swap_um) <= 2.0 for x in r.lengths_mm))
-    section.rows.append(Row("scenes within ±2 µm on the calibration's own machine",
-                            float(within_same), "scenes", target=f"all {len(verified)}",
-                            met=within_same == len(verified)))
+    section.rows.append(Row("length error less the CMM's own X scale, max |·|",
+                            _max_abs(rest), "µm", note="what the calibration and the faces' "
+                            "measurement leave"))
+    section.rows.append(Row("length error less the CMM's own X scale, RMS", _rms(rest), "µm"))
     section.notes.append("lengths listed for the scenes with a length outside ±2 µm or a "
                          "stdev over 1 µm:")
     for r in verified:

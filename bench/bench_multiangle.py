@@ -1,8 +1,8 @@
 """Multi-angle axis calibration and pixel-size calibration over drawn virtual scenes.
 
 Each scene draws a seed (hence the machine's errors: scales, repeatability, true pixel size,
-camera roll), a true axis origin within ±1 mm of the paper's (the programs' `guess` is the
-paper's value) and a tilt up to 0.05°, and runs the programs unchanged at full resolution
+camera roll), a true axis origin within ±2 mm of the programs' `guess` (issue 5's range, as
+the tests draw it) and a tilt up to 0.05°, and runs the programs unchanged at full resolution
 with 8 table angles, comparing their saved calibrations with `reveal_truth`. The origin is
 compared twice: with the true origin, and with what the CMM's scales read there (the machine
 frame the calibration is made in; the difference is the scales' own error). Two worker
@@ -25,20 +25,26 @@ from bench.common import Row, Section
 from rotcal.cli import main
 from rotcal.drivers.virtual.machine import VirtualMachine, reveal_truth
 from rotcal.drivers.virtual.scene import load_scene
-from tests.programs.scene_draw import BACKLIT, draw_direction, pin_toml, scene_toml
+from tests.programs.scene_draw import (
+    BACKLIT,
+    GUESS_MM,
+    ORIGIN_SPREAD_MM,
+    draw_direction,
+    pin_toml,
+    scene_toml,
+)
 
 PROGRAMS = Path(__file__).resolve().parents[1] / "programs"
 SCENES = 50
 DECIMATION = 1
 WORKERS = 2
 DRAW_SEED = 20261213
-_NOMINAL = (204.8328, 278.4686, -10.2804)
 _BLOCK = ('[[objects]]\nkind = "cuboid"\nsize = [20.0, 40.0, 30.0]\nposition = [1.0, 1.5]\n'
           "yaw_deg = 0.005\n")
 
 
 def _scene(path: Path, rng: np.random.Generator, seed: int, objects: str, light: str) -> Path:
-    origin = [c + float(rng.uniform(-1.0, 1.0)) for c in _NOMINAL]
+    origin = [c + float(rng.uniform(-ORIGIN_SPREAD_MM, ORIGIN_SPREAD_MM)) for c in GUESS_MM]
     direction = draw_direction(lambda lo, hi: float(rng.uniform(lo, hi)), 0.05)
     path.write_text(scene_toml(seed, origin, direction, light, objects), encoding="utf-8")
     return path
@@ -168,7 +174,8 @@ def run() -> list[Section]:
         Row("runs that failed", float(sum(len(r.failures) for r in results)), "1"),
     ]
     notes = [
-        "origin within ±1 mm of guess, tilt up to 0.05°, seeds drawn; the programs unchanged",
+        f"origin within ±{ORIGIN_SPREAD_MM:g} mm of guess, tilt up to 0.05°, seeds drawn; "
+        "the programs unchanged",
         "X0 and the tilt's X component come from focus on the pin's curved front "
         "(corrected for the focus band's mean depth h²/6r, lib/pins.mprog)",
         "against the scales' reading: the calibration's origin less what the CMM's scales "

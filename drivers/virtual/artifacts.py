@@ -92,7 +92,7 @@ class _Box(ArtifactSpec):
     def footprint_mm(self) -> pg.Polygon:
         return pg.hull(self._to_table(self._corners()[:4, :2]))
 
-    def body(self, place: Placement, material: Material, index: int, seed: int) -> Body:
+    def body(self, place: Placement, material: Material, index: int, machine_seed: int) -> Body:
         verts = place.point(self._to_table(self._corners()))
         faces = []
         for n, (idx, normal, e1, e2) in enumerate(_BOX_FACES):
@@ -100,7 +100,7 @@ class _Box(ArtifactSpec):
                 indices=idx, normal=place.vector(self._yawed(normal)),
                 origin=verts[idx[0]], e1=place.vector(self._yawed(e1)),
                 e2=place.vector(self._yawed(e2)),
-                texture_offset_texels=face_offset_texels(seed, index, n)))
+                texture_offset_texels=face_offset_texels(machine_seed, index, n)))
         return ConvexPolyhedron(self.name, verts, tuple(faces), material)
 
 
@@ -141,7 +141,7 @@ class Pin(ArtifactSpec):
         ring = np.column_stack([r * np.cos(phi), r * np.sin(phi)])
         return pg.hull(self._to_table(ring))
 
-    def body(self, place: Placement, material: Material, index: int, seed: int) -> Body:
+    def body(self, place: Placement, material: Material, index: int, machine_seed: int) -> Body:
         base = place.point(self._to_table([0.0, 0.0, 0.0]))[0]
         return Cylinder(
             name=self.name, base=base, axis=place.vector([0.0, 0.0, 1.0]),

@@ -4,7 +4,7 @@ Each axis is servoed on its scale: after a move the scale reads the target plus 
 settling scatter (repeatability), and the carriage truly stands where the scale, with its
 own error e(x), reads that value. The reading shown is quantised to the scale resolution.
 Scale error e(x) = s·(x − x_lower) + A·sin(2π·x/P + φ): a linear part s (ppm) and a periodic
-part (amplitude A, period P), both drawn once per axis from the seed; sizes keep the length
+part (amplitude A, period P), both drawn once per axis from the machine seed; sizes keep the length
 error of any move inside the PEARL 555 MPE (2.5 + 3·L/1000) µm (docs/virtual-machine.md).
 """
 
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rotcal.drivers.virtual.rng import stream
+from rotcal.drivers.virtual.rng import Seeds
 from rotcal.drivers.virtual.scene import CmmSpec, ErrorSpec
 from rotcal.drivers.virtual.timing import Clock, Profile
 from rotcal.machine import AXIS_NAMES, AxisLimits, MachineError
@@ -47,18 +47,19 @@ class ScaleError:
 
 class _Axis:
     def __init__(self, name: str, limits: AxisLimits, home_mm: float, resolution_mm: float,
-                 errors: ErrorSpec, seed: int) -> None:
+                 errors: ErrorSpec, seeds: Seeds) -> None:
         self.name = name
         self.limits = limits
         self.resolution_mm = resolution_mm
         self.locked = False
-        self._rng = stream(seed, f"axis {name}")
+        self._rng = seeds.run_stream(f"axis {name}")
+        made = seeds.machine_stream(f"axis {name}")
         on = errors.enabled
         self._scale = ScaleError(
-            linear_ppm=float(self._rng.uniform(-1, 1)) * errors.scale_ppm if on else 0.0,
+            linear_ppm=float(made.uniform(-1, 1)) * errors.scale_ppm if on else 0.0,
             periodic_mm=errors.scale_periodic_um * 1e-3 if on else 0.0,
-            period_mm=float(self._rng.uniform(20.0, 60.0)),
-            phase_rad=float(self._rng.uniform(0.0, 2.0 * math.pi)),
+            period_mm=float(made.uniform(20.0, 60.0)),
+            phase_rad=float(made.uniform(0.0, 2.0 * math.pi)),
             reference_mm=limits.lower_mm,
         )
         self._scatter_mm = errors.repeatability_um * 1e-3 if on else 0.0
@@ -82,10 +83,10 @@ class _Axis:
 class VirtualAxes:
     """Implements rotcal.machine.LinearAxes."""
 
-    def __init__(self, cmm: CmmSpec, errors: ErrorSpec, seed: int, clock: Clock) -> None:
+    def __init__(self, cmm: CmmSpec, errors: ErrorSpec, seeds: Seeds, clock: Clock) -> None:
         ranges = (cmm.x_range, cmm.y_range, cmm.z_range)
         self._axes = {
-            n: _Axis(n, AxisLimits(*r), h, cmm.resolution, errors, seed)
+            n: _Axis(n, AxisLimits(*r), h, cmm.resolution, errors, seeds)
             for n, r, h in zip(AXIS_NAMES, ranges, cmm.home, strict=True)
         }
         self._home = dict(zip(AXIS_NAMES, cmm.home, strict=True))

@@ -2,7 +2,7 @@
 
 The camera renders the world as seen from the true focal point (where the axes truly
 stand) at the true table angle, through the true pixel size and roll (nominal ones plus
-the mounting and magnification tolerances, drawn once from the seed), then turns radiance
+the mounting and magnification tolerances, drawn once from the machine seed), then turns radiance
 into counts: electrons = radiance × full well; noise σ = √(electrons + read noise²) (shot
 noise in its Gaussian limit, fine above a few electrons); counts = electrons scaled to the
 bit depth, rounded and clipped. The frame carries the scale readings, not the truth.
@@ -23,7 +23,7 @@ from rotcal.drivers.virtual.axes import VirtualAxes
 from rotcal.drivers.virtual.bodies import Lighting
 from rotcal.drivers.virtual.optics import Blur, View
 from rotcal.drivers.virtual.render import render
-from rotcal.drivers.virtual.rng import stream
+from rotcal.drivers.virtual.rng import Seeds
 from rotcal.drivers.virtual.scene import CameraSpec, ErrorSpec
 from rotcal.drivers.virtual.table import VirtualTable
 from rotcal.drivers.virtual.timing import Clock
@@ -58,8 +58,8 @@ class Optics:
     blur: Blur
 
     @classmethod
-    def build(cls, spec: CameraSpec, errors: ErrorSpec, decimation: int, seed: int) -> Optics:
-        rng = stream(seed, "optics")
+    def build(cls, spec: CameraSpec, errors: ErrorSpec, decimation: int, seeds: Seeds) -> Optics:
+        rng = seeds.machine_stream("optics")
         scale = float(rng.uniform(-1, 1)) * errors.pixel_size_tolerance
         roll = math.radians(float(rng.uniform(-1, 1)) * errors.camera_roll_deg)
         if not errors.enabled:
@@ -75,7 +75,7 @@ class VirtualCamera:
 
     def __init__(self, spec: CameraSpec, optics: Optics, errors: ErrorSpec, world: World,
                  lighting: Lighting, axes: VirtualAxes, table: VirtualTable, clock: Clock,
-                 seed: int) -> None:
+                 seeds: Seeds) -> None:
         self._spec = spec
         self._optics = optics
         self._world = world
@@ -84,7 +84,7 @@ class VirtualCamera:
         self._table = table
         self._clock = clock
         self._noise = errors.enabled and errors.pixel_noise
-        self._rng = stream(seed, "pixels")
+        self._rng = seeds.run_stream("pixels")
 
     @property
     def shape(self) -> tuple[int, int]:

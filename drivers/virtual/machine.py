@@ -38,7 +38,7 @@ def build_world(scene: Scene, pixel_mm: float) -> World:
     return World(
         axis=TrueAxis(np.array(s.axis.origin), np.array(s.axis.direction)),
         table=TableBody(s.table.radius, s.table.thickness, s.table.albedo),
-        artifacts=artifacts, lighting=lighting, seed=s.seed)
+        artifacts=artifacts, lighting=lighting, machine_seed=scene.seeds.machine)
 
 
 class VirtualMachine:
@@ -52,13 +52,14 @@ class VirtualMachine:
         self._scene = scene
         self._decimation = decimation
         self._clock = Clock()
-        self._optics = Optics.build(s.camera, s.errors, decimation, s.seed)
+        seeds = scene.seeds
+        self._optics = Optics.build(s.camera, s.errors, decimation, seeds)
         self._world = build_world(scene, self._optics.nominal_pixel_mm)
-        self._axes = VirtualAxes(s.cmm, s.errors, s.seed, self._clock)
-        self._table = VirtualTable(s.table, s.errors, s.seed, self._clock)
+        self._axes = VirtualAxes(s.cmm, s.errors, seeds, self._clock)
+        self._table = VirtualTable(s.table, s.errors, seeds, self._clock)
         self._camera = VirtualCamera(s.camera, self._optics, s.errors, self._world,
                                      self._world.lighting, self._axes, self._table,
-                                     self._clock, s.seed)
+                                     self._clock, seeds)
 
     @property
     def axes(self) -> VirtualAxes:

@@ -21,6 +21,7 @@ from rotcal.drivers.toml_input import first_error, load_toml
 from rotcal.drivers.virtual import polygons as pg
 from rotcal.drivers.virtual.artifacts import ARTIFACT_KINDS, ArtifactSpec, Cuboid, Spec
 from rotcal.drivers.virtual.optics import na_from_depth_of_field
+from rotcal.drivers.virtual.rng import Seeds
 
 PAPER_ORIGIN_MM = (204.8328, 278.4686, -10.2804)
 MAX_TILT_DEG = 1.0  # beyond this the table is not "adjusted parallel to Z" (paper, sec. 3)
@@ -122,8 +123,12 @@ class ErrorSpec(Spec):
     pixel_noise: bool = True  # shot and read noise
 
 
+Seed = Annotated[int, Field(ge=0, lt=2 ** 63)]
+
+
 class SceneSpec(Spec):
-    seed: Annotated[int, Field(ge=0, lt=2 ** 63)] = 7
+    seed: Seed = 7  # the run: scatter and noise
+    machine_seed: Seed | None = None  # the machine and its artifacts; None: the same as seed
     axis: AxisSpec = AxisSpec()
     table: TableSpec = TableSpec()
     cmm: CmmSpec = CmmSpec()
@@ -141,6 +146,11 @@ class Scene:
     objects: tuple[ArtifactSpec, ...]
     source: str
     text: str
+
+    @property
+    def seeds(self) -> Seeds:
+        machine = self.spec.seed if self.spec.machine_seed is None else self.spec.machine_seed
+        return Seeds(machine=machine, run=self.spec.seed)
 
     def to_provenance(self) -> dict[str, Any]:
         """The scene as loaded (defaults filled in), for the run record only."""

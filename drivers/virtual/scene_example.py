@@ -9,7 +9,12 @@ EXAMPLE_SCENE = """\
 # is, what stands on the table), the hardware, and the error sources. Every key below is
 # shown at its default; leave one out to get that default. Lengths are mm, angles deg.
 
-seed = 7                      # every random draw of the run follows from it
+seed = 7                      # the run's draws: where an axis comes to rest, the table's
+                              # random error, the pixels' noise
+# machine_seed = 7            # the machine's own draws: scale errors, the table's systematic
+                              # error, true pixel size and roll, texture offsets. Left out,
+                              # it is the seed: give two scenes one machine_seed and two seeds
+                              # for two runs on one machine (docs/virtual-machine.md)
 
 [axis]                        # the true rotary axis, machine frame
 origin = [204.8328, 278.4686, -10.2804]   # mm, where the axis meets the table top

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from rotcal.drivers.virtual.rng import stream
+from rotcal.drivers.virtual.rng import Seeds
 from rotcal.drivers.virtual.scene import ErrorSpec, TableSpec
 from rotcal.drivers.virtual.timing import Clock, Profile
 from rotcal.machine import MachineError
@@ -24,17 +24,18 @@ _ONCE, _TWICE, _RANDOM = 0.5, 0.2, 0.1  # parts of the positioning bound (sum + 
 class VirtualTable:
     """Implements rotcal.machine.RotaryTable."""
 
-    def __init__(self, spec: TableSpec, errors: ErrorSpec, seed: int, clock: Clock) -> None:
+    def __init__(self, spec: TableSpec, errors: ErrorSpec, seeds: Seeds, clock: Clock) -> None:
         self._counts_per_turn: int = 2 ** spec.encoder_bits
         self._home_deg = spec.home_deg
         self._profile = Profile(spec.speed_deg_s, spec.accel_deg_s2, spec.settle_s)
         self._clock = clock
-        self._rng = stream(seed, "table")
+        self._rng = seeds.run_stream("table")
+        made = seeds.machine_stream("table")
         bound_deg = errors.table_arcsec * ARCSEC_DEG if errors.enabled else 0.0
         self._once_deg, self._twice_deg = _ONCE * bound_deg, _TWICE * bound_deg
         self._random_deg = _RANDOM * bound_deg
-        self._phases = (float(self._rng.uniform(0, 2 * math.pi)),
-                        float(self._rng.uniform(0, 2 * math.pi)))
+        self._phases = (float(made.uniform(0, 2 * math.pi)),
+                        float(made.uniform(0, 2 * math.pi)))
         self._counts = 0
         self._true_deg = 0.0
         self._go(self._home_deg)

@@ -4,7 +4,7 @@ A tile is white noise shaped in the Fourier domain by an anisotropic Gaussian (g
 marks: long along the mark direction, short across it), normalised to unit RMS; each face
 samples it at its own offset, through the affine map from pixels to face coordinates, so
 the texture is fixed to the face and turns with it. The tile is the same for every scene
-(a property of the material); where each face samples it follows from the scene's seed.
+(a property of the material); where each face samples it follows from the machine seed.
 """
 
 from __future__ import annotations
@@ -42,8 +42,9 @@ def tile(pixel_mm: float) -> npt.NDArray[np.float32]:
     return shaped.astype(np.float32)
 
 
-def face_offset_texels(seed: int, artifact_index: int, face_index: int) -> tuple[float, float]:
+def face_offset_texels(machine_seed: int, artifact_index: int,
+                       face_index: int) -> tuple[float, float]:
     """Where in the tile a face starts, so faces do not share a visible pattern."""
-    rng = np.random.default_rng([seed, _TILE_SEED, artifact_index, face_index])
+    rng = np.random.default_rng([machine_seed, _TILE_SEED, artifact_index, face_index])
     u, v = rng.uniform(0.0, TILE_TEXELS, size=2)
     return float(u), float(v)

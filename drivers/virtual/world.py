@@ -70,7 +70,7 @@ class ArtifactModel:
 
     name: str
 
-    def body(self, place: Placement, material: Material, index: int, seed: int) -> Body:
+    def body(self, place: Placement, material: Material, index: int, machine_seed: int) -> Body:
         raise NotImplementedError
 
 
@@ -86,7 +86,7 @@ class World:
     table: TableBody
     artifacts: tuple[WorldArtifact, ...]
     lighting: Lighting
-    seed: int
+    machine_seed: int  # where each face samples its texture follows from it
 
     def placement(self, table_deg: float) -> Placement:
         turn = rotation(self.axis.direction, math.radians(table_deg))
@@ -105,5 +105,5 @@ class World:
         )
         out: list[Body] = [table]
         for i, art in enumerate(self.artifacts):
-            out.append(art.model.body(place, art.material, i, self.seed))
+            out.append(art.model.body(place, art.material, i, self.machine_seed))
         return out

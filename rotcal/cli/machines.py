@@ -80,7 +80,7 @@ class MachineChoice:
         scene = self._scene(program)
         machine = VirtualMachine(scene, decimation=self.decimation)
         provenance = {"machine": machine.describe(), "scene": scene.to_provenance(),
-                      "seed": scene.spec.seed,
+                      "seed": scene.seeds.run, "machine_seed": scene.seeds.machine,
                       "scene_file": str(self.scene_path(program) or "<built-in example>")}
         return machine, provenance
 
@@ -96,6 +96,7 @@ class MachineChoice:
         except ConfigError as exc:
             raise UsageError(str(exc)) from None
         provenance = {"machine": machine.describe(), "machine_config": str(self.config),
-                      "scene": machine.scene.to_provenance(), "seed": machine.scene.spec.seed,
+                      "scene": machine.scene.to_provenance(), "seed": machine.scene.seeds.run,
+                      "machine_seed": machine.scene.seeds.machine,
                       "scene_file": str(self.scene_path(program) or "<from the configuration>")}
         return machine, provenance

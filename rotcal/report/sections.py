@@ -69,6 +69,8 @@ def header(run: RunData) -> str:
         scene_text = f"<code>{esc(scene.get('source', '?'))}</code>"
         if p.get("seed") is not None:
             scene_text += f", seed {esc(p['seed'])}"
+        if p.get("machine_seed") not in (None, p.get("seed")):
+            scene_text += f", machine seed {esc(p['machine_seed'])}"
     sha = str(p.get("program_sha256", ""))
     facts = [
         ("program file", f"<code>{esc(p.get('program_file', '?'))}</code>"

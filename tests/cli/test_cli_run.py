@@ -54,6 +54,7 @@ def test_run_completes_with_record(tmp_path: Path) -> None:
                 "rotcal_version", "start_time", "end_time", "machine_time_s", "seed"):
         assert key in provenance, key
     assert provenance["seed"] == 7
+    assert provenance["machine_seed"] == 7  # the scene gives none: its seed is its machine
     assert (out / "images" / "capture_0001.png").is_file()
     events = [json.loads(line)["event"] for line in
               (out / "journal.jsonl").read_text("utf-8").splitlines()]

@@ -185,28 +185,36 @@ def calibrate(program: Path, scene: BlockScene, work: Path, decimation: int = 1)
                        scene.overrides(), decimation)
 
 
-def gauge_scene_toml(origin_mm: tuple[float, float, float], seed: int) -> str:
-    """The shipped verification scene with its axis moved to `origin_mm` and a new seed."""
+def gauge_scene_toml(scene: BlockScene, seed: int) -> str:
+    """The shipped verification scene on the machine of `scene` (its axis, and its seed as
+    the machine seed), with `seed` for the run: the same CMM, a new run on it."""
+    ox, oy, oz = scene.origin_mm
+    dx, dy, dz = scene.direction
     lines = []
     section = ""
     for line in VERIFY_SCENE.read_text("utf-8").splitlines():
         stripped = line.strip()
         if stripped.startswith("["):
             section = stripped
-        if section == "" and stripped.startswith("seed"):
+        if section == "" and stripped.startswith("machine_seed"):
+            line = f"machine_seed = {scene.seed}"
+        elif section == "" and stripped.startswith("seed"):
             line = f"seed = {seed}"
         elif section == "[axis]" and stripped.startswith("origin"):
-            line = f"origin = [{origin_mm[0]!r}, {origin_mm[1]!r}, {origin_mm[2]!r}]"
+            line = f"origin = [{ox!r}, {oy!r}, {oz!r}]"
+        elif section == "[axis]" and stripped.startswith("direction"):
+            line = f"direction = [{dx!r}, {dy!r}, {dz!r}]"
         lines.append(line)
     text = "\n".join(lines) + "\n"
-    parse_scene(text)
+    loaded = parse_scene(text)
+    assert loaded.seeds.machine == scene.seed and loaded.seeds.run == seed, "scene keys moved"
     return text
 
 
 def verify(scene: BlockScene, work: Path, seed: int, decimation: int = 1) -> Run:
-    """verify_gauge_block.mprog on the gauge scene with this scene's axis, using the
-    calibration that `calibrate(..., work)` stored."""
+    """verify_gauge_block.mprog on the gauge scene on this scene's machine (`seed` for the
+    run), using the calibration that `calibrate(..., work)` stored."""
     scene_file = work / "gauge.toml"
-    scene_file.write_text(gauge_scene_toml(scene.origin_mm, seed), encoding="utf-8")
+    scene_file.write_text(gauge_scene_toml(scene, seed), encoding="utf-8")
     return run_program(VERIFY, scene_file, work / "verify", work / "cal.sqlite",
                        decimation=decimation)

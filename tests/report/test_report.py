@@ -135,3 +135,15 @@ def test_a_repeated_check_is_plotted_as_a_series(tmp_path: Path) -> None:
         "dot pass", "dot pass", "dot fail", "dot pass", "dot pass"]
     assert "3 of 4 pass" in page.plain_text
     assert "mean deviation 4.575" in page.plain_text  # (3.2 + 0.8 + 12.1 + 2.2) / 4 µm
+
+
+def test_the_scene_line_names_a_machine_seed_other_than_the_seed(tmp_path: Path) -> None:
+    def scene_line(seeds: dict[str, int]) -> str:
+        provenance = {"scene": {"source": "verify.toml"}, **seeds}
+        (tmp_path / "result.json").write_text(json.dumps({"status": "completed",
+                                                          "provenance": provenance}))
+        text = scan(build_report(load_run(tmp_path))).plain_text
+        return text[text.index("verify.toml"):].split("\n")[0]
+
+    assert "seed 11, machine seed 7" in scene_line({"seed": 11, "machine_seed": 7})
+    assert "machine seed" not in scene_line({"seed": 7, "machine_seed": 7})

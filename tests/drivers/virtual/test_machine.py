@@ -36,6 +36,31 @@ def test_same_scene_and_seed_give_byte_identical_images() -> None:
     assert other[0] != first[0]
 
 
+def _made(vm: VirtualMachine) -> tuple[float, float, list[tuple[float, float, float]]]:
+    """What a machine is: its true pixel size, roll and scale errors."""
+    truth = reveal_truth(vm)
+    return truth.pixel_mm, truth.roll_rad, [
+        (s.linear_ppm, s.period_mm, s.phase_rad) for s in truth.scales.values()]
+
+
+def test_one_machine_seed_is_one_machine_whatever_the_run_seed() -> None:
+    first = machine(scene_text(errors=True, seed=42).replace(
+        "seed = 42\n", "seed = 42\nmachine_seed = 5\n"))
+    second = machine(scene_text(errors=True, seed=43).replace(
+        "seed = 43\n", "seed = 43\nmachine_seed = 5\n"))
+    assert _made(first) == _made(second)
+    assert session(first)[0][0] != session(second)[0][0]  # the noise is the run's
+
+
+def test_a_scene_without_machine_seed_is_the_machine_of_its_seed() -> None:
+    implicit = machine(scene_text(errors=True, seed=42))
+    explicit = machine(scene_text(errors=True, seed=42).replace(
+        "seed = 42\n", "seed = 42\nmachine_seed = 42\n"))
+    other = machine(scene_text(errors=True, seed=43))
+    assert _made(implicit) == _made(explicit) != _made(other)
+    assert session(implicit) == session(explicit)
+
+
 def test_the_virtual_machine_is_a_machine() -> None:
     vm = machine(scene_text(errors=True))
     assert isinstance(vm, Machine)

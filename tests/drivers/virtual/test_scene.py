@@ -25,11 +25,19 @@ def test_example_is_every_default() -> None:
 
 
 def test_example_names_every_key() -> None:
-    """Each section's every field appears as a key line of the example."""
-    keys = {line.split("=")[0].strip() for line in EXAMPLE_SCENE.splitlines()
+    """Each section's every field appears as a key line of the example.
+
+    A key whose default is "left out" (None: TOML has no null) is shown commented out."""
+    lines = EXAMPLE_SCENE.splitlines()
+    keys = {line.split("=")[0].strip() for line in lines
             if "=" in line and not line.lstrip().startswith("#")}
+    commented = {line.lstrip("# ").split("=")[0].strip() for line in lines
+                 if line.startswith("# ") and "=" in line.split("#")[1]}
     for name, field in SceneSpec.model_fields.items():
         if name == "objects":
+            continue
+        if field.default is None:
+            assert name in commented and name not in keys, name
             continue
         sub = getattr(field.annotation, "model_fields", None)
         assert (set(sub) <= keys) if sub else name in keys, name
