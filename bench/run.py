@@ -52,15 +52,17 @@ def _load_previous() -> dict[str, Any]:
 
 def main(argv: list[str]) -> int:
     names = argv or sorted(p.stem for p in HERE.glob("bench_*.py"))
-    modules = _load_previous()
+    measured: dict[str, Any] = {}
     for name in names:
         module = importlib.import_module(f"bench.{name}")
         t0 = time.perf_counter()
         got = module.run()
         seconds = time.perf_counter() - t0
         print(f"{name}: {seconds:.1f} s", file=sys.stderr)
-        modules[name] = {"measured": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-                         "seconds": round(seconds, 1), "sections": [s.to_json() for s in got]}
+        measured[name] = {"measured": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                          "seconds": round(seconds, 1), "sections": [s.to_json() for s in got]}
+    # read what is there only now: a benchmark of another module that finished meanwhile stays
+    modules = _load_previous() | measured
     meta = {
         "machine": f"{platform.machine()}, {platform.python_implementation()} "
                    f"{platform.python_version()}, {os.cpu_count()} cores",
