@@ -34,7 +34,11 @@ def test_the_served_table_is_driven_over_modbus_and_stops_on_interrupt() -> None
         line = process.stdout.readline()
         found = re.search(r"serving the virtual rotary table on 127\.0\.0\.1:(\d+)", line)
         assert found, line + (process.stderr.read() if process.stderr else "")
-        with ModbusTable(fast_settings(int(found.group(1)))) as driver:
+        # another process answers: under load its replies can take longer than the
+        # in-process tests' 0.2 s, and this test is about function, not speed
+        settings = fast_settings(int(found.group(1)), request_timeout_s=2.0,
+                                 move_timeout_s=20.0)
+        with ModbusTable(settings) as driver:
             driver.rotate_to(45.0)
             assert driver.read_angle() == on_a_count(45.0)
         process.send_signal(signal.SIGINT)
