@@ -42,7 +42,9 @@ def test_the_served_table_is_driven_over_modbus_and_stops_on_interrupt() -> None
             driver.rotate_to(45.0)
             assert driver.read_angle() == on_a_count(45.0)
         process.send_signal(signal.SIGINT)
-        assert process.wait(PROCESS_TIMEOUT_S) == 0
+        # communicate, not wait: it drains the pipes, which a chatty child could fill
+        _, err = process.communicate(timeout=PROCESS_TIMEOUT_S)
+        assert process.returncode == 0, err[-2000:]
     finally:
         watchdog.cancel()
         if process.poll() is None:
