@@ -153,15 +153,10 @@ class SimTableServer:
         self.stop()
 
     def serve_until_interrupted(self) -> None:
-        """Block the calling thread while serving (the command line's loop).
-
-        Joins in short waits, so the main thread is back in the interpreter between them
-        and Ctrl-C or SIGTERM is handled there at once, not inside one unbounded join."""
-        thread = self._thread
-        if thread is None:
+        """Block the calling thread while serving (the command line's loop)."""
+        if self._thread is None:
             raise RuntimeError("the server is not started")
-        while thread.is_alive():
-            thread.join(timeout=0.1)
+        self._thread.join()
 
     async def _serve(self, ready: concurrent.futures.Future[int]) -> None:
         try:

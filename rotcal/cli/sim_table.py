@@ -65,6 +65,9 @@ def run(args: argparse.Namespace) -> int:
         return 1
     print(f"serving the virtual rotary table on {server.host}:{server.port} "
           f"(Modbus device {server.device_id}); Ctrl-C stops", flush=True)
+    # both, explicitly: a process started in the background by a shell inherits SIGINT
+    # ignored, and Python then installs no Ctrl-C handler of its own
+    signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
     try:
         server.serve_until_interrupted()

@@ -17,16 +17,23 @@ MACHINES = Path(__file__).resolve().parents[2] / "programs" / "machines"
 PROCESS_TIMEOUT_S = 120.0  # a guard against a hang only: start-up under load can take long
 
 
-def rotcal(*args: str) -> subprocess.Popen[str]:
+def rotcal(*args: str, sigint_ignored: bool = False) -> subprocess.Popen[str]:
+    """`rotcal ARGS` as a child; with `sigint_ignored`, started as a shell starts a
+    background job (SIGINT ignored, which Python then leaves so)."""
+    def ignore_sigint() -> None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
     return subprocess.Popen(
         [sys.executable, "-m", "rotcal", *args],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=ignore_sigint if sigint_ignored else None,
     )
 
 
 def test_the_served_table_is_driven_over_modbus_and_stops_on_interrupt() -> None:
+    """Even started in the background: Ctrl-C (SIGINT) still stops it."""
     process = rotcal("sim", "table", "--port", "0", "--time-scale", "0.01",
-                     "--machine", str(MACHINES / "hybrid_modbus.toml"))
+                     "--machine", str(MACHINES / "hybrid_modbus.toml"), sigint_ignored=True)
     watchdog = threading.Timer(PROCESS_TIMEOUT_S, process.kill)  # never hang the suite
     watchdog.start()
     try:
@@ -34,11 +41,7 @@ def test_the_served_table_is_driven_over_modbus_and_stops_on_interrupt() -> None
         line = process.stdout.readline()
         found = re.search(r"serving the virtual rotary table on 127\.0\.0\.1:(\d+)", line)
         assert found, line + (process.stderr.read() if process.stderr else "")
-        # another process answers: under load its replies can take longer than the
-        # in-process tests' 0.2 s, and this test is about function, not speed
-        settings = fast_settings(int(found.group(1)), request_timeout_s=2.0,
-                                 move_timeout_s=20.0)
-        with ModbusTable(settings) as driver:
+        with ModbusTable(fast_settings(int(found.group(1)))) as driver:
             driver.rotate_to(45.0)
             assert driver.read_angle() == on_a_count(45.0)
         process.send_signal(signal.SIGINT)
