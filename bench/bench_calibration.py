@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.common import Row, Section
+from bench.common import Row, Section, max_abs, rms
 from rotcal.drivers.virtual.machine import VirtualMachine, reveal_truth
 from rotcal.drivers.virtual.scene import load_scene
 from tests.programs.scene_draw import (
@@ -122,16 +122,8 @@ def _one(index: int) -> SceneResult:
     return SceneResult(index, scene, ours, paper, lengths, verify_failure, x_scale_um)
 
 
-def _rms(xs: list[float]) -> float:
-    return math.sqrt(sum(x * x for x in xs) / len(xs)) if xs else math.nan
-
-
 def _mean(xs: Sequence[float]) -> float:
     return sum(xs) / len(xs) if xs else math.nan
-
-
-def _max_abs(xs: list[float]) -> float:
-    return max((abs(x) for x in xs), default=math.nan)
 
 
 def _describe(r: SceneResult) -> str:
@@ -153,9 +145,9 @@ def _origin_section(results: list[SceneResult]) -> Section:
     for axis, name in enumerate(("X0", "Y0", "Z0")):
         o = [x.error_um[axis] for x in ours if x.error_um is not None]
         p = [x.error_um[axis] for x in paper if x.error_um is not None]
-        section.rows.append(Row(f"{name} error, RMS", _rms(o), "µm", _rms(p), "< 1 µm",
-                                _rms(o) < 1.0))
-        section.rows.append(Row(f"{name} error, max |·|", _max_abs(o), "µm", _max_abs(p)))
+        section.rows.append(Row(f"{name} error, RMS", rms(o), "µm", rms(p), "< 1 µm",
+                                rms(o) < 1.0))
+        section.rows.append(Row(f"{name} error, max |·|", max_abs(o), "µm", max_abs(p)))
         section.rows.append(Row(f"{name} error, mean (bias)", _mean(o), "µm",
                                 _mean(p)))
     times_o = [x.machine_time_s for x in ours]
@@ -169,7 +161,7 @@ def _origin_section(results: list[SceneResult]) -> Section:
                             _mean([x.captures for x in ours]), "captures",
                             _mean([x.captures for x in paper])))
     yaw = [x.yaw_error_deg * 3600 for x in ours if x.yaw_error_deg is not None]
-    section.rows.append(Row("yaw estimate ψ − true yaw, RMS", _rms(yaw), "arcsec",
+    section.rows.append(Row("yaw estimate ψ − true yaw, RMS", rms(yaw), "arcsec",
                             note="ours only; L·sin(δψ)/2 is its effect on Y0"))
     section.notes.append("Baseline: calibrate_axis_paper.mprog (paper-literal: one focus per "
                          "face, edges measured where the seek leaves them, yaw not corrected). "
@@ -187,7 +179,7 @@ def _verify_section(results: list[SceneResult]) -> Section:
                       f"({len(verified)} scenes × 10 lengths, full resolution)")
     errors_um = [UM_PER_MM * (x - GAUGE_NOMINAL_MM) for r in verified for x in r.lengths_mm]
     stdevs_um = [UM_PER_MM * float(np.std(r.lengths_mm, ddof=1)) for r in verified]
-    worst = _max_abs(errors_um)
+    worst = max_abs(errors_um)
     section.rows.append(Row("length error, max |·|", worst, "µm", 10.0, "within ±2 µm",
                             worst <= 2.0, note="baseline: the paper's Table 1 (±10 µm)"))
     section.rows.append(Row("length error, mean", _mean(errors_um), "µm", 1.6,
@@ -198,23 +190,23 @@ def _verify_section(results: list[SceneResult]) -> Section:
                             note="baseline: the paper's Table 1, n − 1"))
     within = sum(1 for r in verified
                  if all(abs(UM_PER_MM * (x - GAUGE_NOMINAL_MM)) <= 2.0 for x in r.lengths_mm))
-    section.rows.append(Row("length error, RMS", _rms(errors_um), "µm"))
+    section.rows.append(Row("length error, RMS", rms(errors_um), "µm"))
     section.rows.append(Row("scenes with all 10 lengths within ±2 µm", float(within), "scenes",
                             target=f"all {len(verified)}", met=within == len(verified)))
     # a scene's mean error against twice its calibration's X0 error (length = 2·X0 − XA − XB)
-    section.rows.append(Row("scene mean error less 2·(X0 error), RMS", _rms([
+    section.rows.append(Row("scene mean error less 2·(X0 error), RMS", rms([
         UM_PER_MM * (_mean(r.lengths_mm) - GAUGE_NOMINAL_MM) - 2.0 * r.ours.error_um[0]
         for r in verified if r.ours.error_um is not None]), "µm",
         note="what remains when the calibration's X0 error is taken out"))
     section.rows.append(Row("the CMM's own X scale, 2·e(X0) − e(XA) − e(XB), RMS",
-                            _rms([r.x_scale_um for r in verified]), "µm",
+                            rms([r.x_scale_um for r in verified]), "µm",
                             note="the CMM's error over the gauge: no axis calibration sees it"))
     rest = [UM_PER_MM * (x - GAUGE_NOMINAL_MM) - r.x_scale_um for r in verified
             for x in r.lengths_mm]
     section.rows.append(Row("length error less the CMM's own X scale, max |·|",
-                            _max_abs(rest), "µm", note="what the calibration and the faces' "
+                            max_abs(rest), "µm", note="what the calibration and the faces' "
                             "measurement leave"))
-    section.rows.append(Row("length error less the CMM's own X scale, RMS", _rms(rest), "µm"))
+    section.rows.append(Row("length error less the CMM's own X scale, RMS", rms(rest), "µm"))
     section.notes.append("lengths listed for the scenes with a length outside ±2 µm or a "
                          "stdev over 1 µm:")
     for r in verified:

@@ -11,26 +11,14 @@ Two worker processes; about 25 minutes.
 from __future__ import annotations
 
 import math
-import tempfile
 from dataclasses import dataclass
-from multiprocessing import Pool
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from bench.common import Row, Section
-from bench.drawn_runs import (
-    AXIS_NOTE,
-    SCENES,
-    WORKERS,
-    captures,
-    draw_rng,
-    draw_scene,
-    max_abs,
-    rms,
-    run_program,
-    truth_of,
-)
+from bench.common import Row, Section, max_abs, rms
+from bench.drawn_runs import AXIS_NOTE, SCENES, captures, on_drawn_scene, over_scenes, truth_of
 from tests.programs.scene_draw import BACKLIT, pin_toml
 
 
@@ -44,35 +32,28 @@ class SceneResult:
     captures: int | None = None
 
 
+def _examine(scene: Path, out: Path, multi: dict[str, Any]) -> SceneResult:
+    truth = truth_of(scene)
+    cal = multi["calibration"]
+    origin = np.array(cal["origin_mm"])
+    true_origin = truth.world.axis.origin_mm
+    d, t = np.array(cal["direction"]), truth.world.axis.direction
+    return SceneResult(
+        origin_err_um=list((origin - true_origin) * 1e3),
+        origin_scale_err_um=list((origin - np.array(truth.scale_reading_mm(true_origin))) * 1e3),
+        tilt_err_arcsec=(math.degrees(math.acos(min(1.0, float(d @ t)))) * 3600,
+                         math.degrees(float(d[0] - t[0])) * 3600,
+                         math.degrees(float(d[1] - t[1])) * 3600),
+        time_s=multi["provenance"]["machine_time_s"], captures=captures(out))
+
+
 def _one(index: int) -> SceneResult:
-    rng = draw_rng(index)
-    seed = int(rng.integers(1, 2**31))
-    with tempfile.TemporaryDirectory() as folder:
-        tmp = Path(folder)
-        scene = draw_scene(tmp / "pin.toml", rng, seed, pin_toml(), BACKLIT)
-        out = tmp / "multi"
-        multi = run_program("calibrate_axis_multiangle", scene, out)
-        if multi["exit_code"] != 0:
-            return SceneResult(f"scene {index} multi-angle: exit {multi['exit_code']}: "
-                               f"{multi.get('error')}")
-        truth = truth_of(scene)
-        cal = multi["calibration"]
-        origin = np.array(cal["origin_mm"])
-        true_origin = truth.world.axis.origin_mm
-        d, t = np.array(cal["direction"]), truth.world.axis.direction
-        return SceneResult(
-            origin_err_um=list((origin - true_origin) * 1e3),
-            origin_scale_err_um=list(
-                (origin - np.array(truth.scale_reading_mm(true_origin))) * 1e3),
-            tilt_err_arcsec=(math.degrees(math.acos(min(1.0, float(d @ t)))) * 3600,
-                             math.degrees(float(d[0] - t[0])) * 3600,
-                             math.degrees(float(d[1] - t[1])) * 3600),
-            time_s=multi["provenance"]["machine_time_s"], captures=captures(out))
+    return on_drawn_scene(index, "calibrate_axis_multiangle", pin_toml(), BACKLIT, _examine,
+                          SceneResult)
 
 
 def run() -> list[Section]:
-    with Pool(WORKERS) as pool:
-        results = pool.map(_one, range(SCENES), chunksize=1)
+    results = over_scenes(_one)
     calibrated = [r for r in results if r.origin_err_um is not None]
     rows = []
     for label, attr in (("", "origin_err_um"), (" (against the scales' reading)",

@@ -10,26 +10,14 @@ program runs unchanged at full resolution; its saved k and roll are compared wit
 from __future__ import annotations
 
 import math
-import tempfile
 from dataclasses import dataclass
-from multiprocessing import Pool
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from bench.common import Row, Section
-from bench.drawn_runs import (
-    AXIS_NOTE,
-    SCENES,
-    WORKERS,
-    captures,
-    draw_rng,
-    draw_scene,
-    max_abs,
-    rms,
-    run_program,
-    truth_of,
-)
+from bench.common import Row, Section, max_abs, rms
+from bench.drawn_runs import AXIS_NOTE, SCENES, captures, on_drawn_scene, over_scenes, truth_of
 
 _BLOCK = ('[[objects]]\nkind = "cuboid"\nsize = [20.0, 40.0, 30.0]\nposition = [1.0, 1.5]\n'
           "yaw_deg = 0.005\n")
@@ -45,30 +33,22 @@ class SceneResult:
     captures: int | None = None
 
 
+def _examine(scene: Path, out: Path, pixel: dict[str, Any]) -> SceneResult:
+    truth = truth_of(scene)
+    cal = pixel["calibration"]
+    return SceneResult(
+        k_err_ppm=(cal["pixel_size"]["value"] / truth.pixel_mm - 1) * 1e6,
+        stretch_err_ppm=[(k / truth.pixel_mm - 1) * 1e6 for k in pixel["values"]["ks"]["value"]],
+        roll_err_arcsec=(cal["roll_deg"]["value"] - math.degrees(truth.roll_rad)) * 3600,
+        time_s=pixel["provenance"]["machine_time_s"], captures=captures(out))
+
+
 def _one(index: int) -> SceneResult:
-    rng = draw_rng(index)
-    seed = int(rng.integers(1, 2**31))
-    with tempfile.TemporaryDirectory() as folder:
-        tmp = Path(folder)
-        scene = draw_scene(tmp / "block.toml", rng, seed, _BLOCK)
-        out = tmp / "pixel"
-        pixel = run_program("calibrate_pixel_size", scene, out)
-        if pixel["exit_code"] != 0:
-            return SceneResult(f"scene {index}: exit {pixel['exit_code']}: "
-                               f"{pixel.get('error')}")
-        truth = truth_of(scene)
-        cal = pixel["calibration"]
-        return SceneResult(
-            k_err_ppm=(cal["pixel_size"]["value"] / truth.pixel_mm - 1) * 1e6,
-            stretch_err_ppm=[(k / truth.pixel_mm - 1) * 1e6
-                             for k in pixel["values"]["ks"]["value"]],
-            roll_err_arcsec=(cal["roll_deg"]["value"] - math.degrees(truth.roll_rad)) * 3600,
-            time_s=pixel["provenance"]["machine_time_s"], captures=captures(out))
+    return on_drawn_scene(index, "calibrate_pixel_size", _BLOCK, "", _examine, SceneResult)
 
 
 def run() -> list[Section]:
-    with Pool(WORKERS) as pool:
-        results = pool.map(_one, range(SCENES), chunksize=1)
+    results = over_scenes(_one)
     done = [r for r in results if r.k_err_ppm is not None]
     k_err_pct = [r.k_err_ppm / 1e4 for r in done if r.k_err_ppm is not None]
     stretches = [e for r in done for e in (r.stretch_err_ppm or [])]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -27,3 +29,11 @@ class Section:
 
     def to_json(self) -> dict[str, Any]:
         return {"title": self.title, "rows": [asdict(r) for r in self.rows], "notes": self.notes}
+
+
+def rms(values: Sequence[float]) -> float:
+    return math.sqrt(sum(v * v for v in values) / len(values)) if values else math.nan
+
+
+def max_abs(values: Sequence[float]) -> float:
+    return max((abs(v) for v in values), default=math.nan)

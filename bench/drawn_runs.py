@@ -8,9 +8,11 @@ so a scene repeats whatever ran before it.
 from __future__ import annotations
 
 import json
-import math
+import tempfile
+from collections.abc import Callable
+from multiprocessing import Pool
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -28,12 +30,33 @@ AXIS_NOTE = (f"origin within ±{ORIGIN_SPREAD_MM:g} mm of guess, tilt up to 0.05
              "drawn; the programs unchanged")
 
 
-def draw_rng(index: int) -> np.random.Generator:
-    return np.random.default_rng([DRAW_SEED, index])
+R = TypeVar("R")
+
+
+def over_scenes(one: Callable[[int], R]) -> list[R]:
+    """`one(index)` for every scene index, on the worker processes, in index order."""
+    with Pool(WORKERS) as pool:
+        return pool.map(one, range(SCENES), chunksize=1)
+
+
+def on_drawn_scene(index: int, program: str, objects: str, light: str,
+                   examine: Callable[[Path, Path, dict[str, Any]], R],
+                   failed: Callable[[str], R]) -> R:
+    """Scene `index` drawn (a seed, a true axis, `objects` under `light`), `program` run
+    on it; then `examine(scene, out, record)` while its files exist, or `failed(why)`."""
+    rng = np.random.default_rng([DRAW_SEED, index])
+    seed = int(rng.integers(1, 2**31))
+    with tempfile.TemporaryDirectory() as folder:
+        scene = draw_scene(Path(folder) / "scene.toml", rng, seed, objects, light)
+        out = Path(folder) / "run"
+        record = run_program(program, scene, out)
+        if record["exit_code"] != 0:
+            return failed(f"scene {index}: exit {record['exit_code']}: {record.get('error')}")
+        return examine(scene, out, record)
 
 
 def draw_scene(path: Path, rng: np.random.Generator, seed: int, objects: str,
-               light: str = "") -> Path:
+               light: str) -> Path:
     """Write a scene with a drawn true axis, `objects` and `light` on it, to `path`."""
     origin = [c + float(rng.uniform(-ORIGIN_SPREAD_MM, ORIGIN_SPREAD_MM)) for c in GUESS_MM]
     direction = draw_direction(lambda lo, hi: float(rng.uniform(lo, hi)), 0.05)
@@ -61,11 +84,3 @@ def captures(out: Path) -> int:
     """How many images the run in `out` took (its journal's capture events)."""
     return sum(1 for line in (out / "journal.jsonl").read_text("utf-8").splitlines()
                if json.loads(line)["event"] == "capture")
-
-
-def rms(values: list[float]) -> float:
-    return math.sqrt(sum(v * v for v in values) / len(values)) if values else math.nan
-
-
-def max_abs(values: list[float]) -> float:
-    return max((abs(v) for v in values), default=math.nan)

@@ -79,8 +79,7 @@ class MachineChoice:
 
         scene = self._scene(program)
         machine = VirtualMachine(scene, decimation=self.decimation)
-        provenance = {"machine": machine.describe(), "scene": scene.to_provenance(),
-                      "seed": scene.seeds.run, "machine_seed": scene.seeds.machine,
+        provenance = {"machine": machine.describe(), **_scene_facts(scene),
                       "scene_file": str(self.scene_path(program) or "<built-in example>")}
         return machine, provenance
 
@@ -96,7 +95,12 @@ class MachineChoice:
         except ConfigError as exc:
             raise UsageError(str(exc)) from None
         provenance = {"machine": machine.describe(), "machine_config": str(self.config),
-                      "scene": machine.scene.to_provenance(), "seed": machine.scene.seeds.run,
-                      "machine_seed": machine.scene.seeds.machine,
+                      **_scene_facts(machine.scene),
                       "scene_file": str(self.scene_path(program) or "<from the configuration>")}
         return machine, provenance
+
+
+def _scene_facts(scene: Any) -> dict[str, Any]:
+    """What the run record says of a virtual scene: its content and both of its seeds."""
+    return {"scene": scene.to_provenance(), "seed": scene.seeds.run,
+            "machine_seed": scene.seeds.machine}
