@@ -462,11 +462,11 @@ def _check_append(c: _Checker, s: ast.Append, env: Env) -> None:
     if not isinstance(current, t.ListT):
         c.error(f"'append' adds to a list; '{s.name}' is {current.describe()}", s.span)
         return
-    old = current.item
-    if (isinstance(old, t.QuantityT) and isinstance(item, t.QuantityT) and old.dim is not None
-            and item.dim is not None and old.dim != item.dim):
-        c.error(f"cannot append {display_unit(item.dim)} to a list of {display_unit(old.dim)}",
-                s.value.span)
+    differ = t.clash(current.item, item)
+    if differ is not None and differ.in_unit:
+        c.error(f"cannot append {differ.second} to a list of {differ.first}", s.value.span)
+    elif differ is not None:
+        c.error(f"cannot append {differ.second} to a list holding {differ.first}", s.value.span)
     env.bind(s.name, Symbol(t.join(current, t.ListT(item)), env.symbols[s.name].definitions,
                             "var"))
 
@@ -849,15 +849,16 @@ def _vector_type(c: _Checker, e: ast.VectorExpr, env: Env) -> t.Type:
 
 def _list_type(c: _Checker, e: ast.ListExpr, env: Env) -> t.Type:
     item: t.Type = t.UNKNOWN
-    dims: set[Dimension] = set()
+    differ: t.Clash | None = None
     for i, x in enumerate(e.items):
         ty = c.type_of(x, env)
-        if isinstance(ty, t.QuantityT | t.VectorT) and ty.dim is not None:
-            dims.add(ty.dim)
+        differ = differ or t.clash(item, ty)
         item = ty if i == 0 else t.join(item, ty)
-    if len(dims) > 1:
-        units = " and ".join(sorted(display_unit(d) for d in dims))
+    if differ is not None and differ.in_unit:
+        units = " and ".join(sorted((differ.first, differ.second)))
         c.error(f"a list's items share one unit, not {units}", e.span)
+    elif differ is not None:
+        c.error(f"a list's items are of one kind, not {differ.first} and {differ.second}", e.span)
     return t.ListT(item)
 
 

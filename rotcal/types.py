@@ -154,6 +154,38 @@ AXIS_FIT = RecordT(
 )
 
 
+@dataclass(frozen=True)
+class Clash:
+    """Why values of two types cannot be items of one list: `first` and `second` say what
+    each is; `in_unit` when both are quantities (or both vectors) differing only in unit."""
+
+    first: str
+    second: str
+    in_unit: bool
+
+
+def clash(a: Type, b: Type) -> Clash | None:
+    """How `a` and `b` differ as items of one list; None when they agree or too little is known
+    to tell (the interpreter checks the rest at run time)."""
+    if isinstance(a, Unknown) or isinstance(b, Unknown) or a == b:
+        return None
+    if isinstance(a, QuantityT | VectorT) and type(a) is type(b):
+        if a.dim is None or b.dim is None:
+            return None
+        return Clash(display_unit(a.dim), display_unit(b.dim), in_unit=True)
+    if isinstance(a, ListT) and isinstance(b, ListT):
+        return clash(a.item, b.item)
+    if isinstance(a, RecordT) and isinstance(b, RecordT) and a.kind == b.kind:
+        for name, field_a in a.fields:
+            field_b = b.field(name)
+            if field_b is not None and clash(field_a, field_b) is not None:
+                return Clash(f"{a.describe()} whose {name} is {field_a.describe()}",
+                             f"{b.describe()} whose {name} is {field_b.describe()}",
+                             in_unit=False)
+        return None
+    return Clash(a.describe(), b.describe(), in_unit=False)
+
+
 def join(a: Type, b: Type) -> Type:
     """What is known of a value that is `a` on one path and `b` on another."""
     if a == b:
@@ -168,4 +200,9 @@ def join(a: Type, b: Type) -> Type:
         return QuantityT(None)
     if isinstance(a, VectorT) and isinstance(b, VectorT):
         return VectorT(None)
+    if (isinstance(a, RecordT) and isinstance(b, RecordT) and a.kind == b.kind
+            and [n for n, _ in a.fields] == [n for n, _ in b.fields]):
+        fields = tuple((name, join(field_a, field_b))
+                       for (name, field_a), (_, field_b) in zip(a.fields, b.fields, strict=True))
+        return RecordT(a.kind, fields, open=a.open or b.open)
     return UNKNOWN

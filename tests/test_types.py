@@ -1,0 +1,38 @@
+"""The checker's static types: what two paths' types join to, and when list items clash."""
+
+from __future__ import annotations
+
+from rotcal import types as t
+from rotcal.units import ANGLE, LENGTH, PIXEL
+
+
+def test_line_fits_of_other_units_clash_on_the_first_field_that_differs() -> None:
+    mm_per_px = t.line_fit(PIXEL, LENGTH)
+    deg_per_mm = t.line_fit(LENGTH, ANGLE)
+    differ = t.clash(mm_per_px, deg_per_mm)
+    assert differ is not None and not differ.in_unit
+    assert differ.first == "a line fit result whose slope is a quantity in mm/px"
+    assert differ.second == "a line fit result whose slope is a quantity in deg/mm"
+
+
+def test_items_agree_when_alike_or_not_known() -> None:
+    fit = t.line_fit(PIXEL, LENGTH)
+    assert t.clash(fit, fit) is None
+    assert t.clash(fit, t.line_fit(None, LENGTH)) is None  # the slope's unit is unknown
+    assert t.clash(t.UNKNOWN, t.STRING) is None
+    assert t.clash(t.QuantityT(None), t.LENGTH_T) is None
+
+
+def test_quantities_clash_in_unit_and_kinds_clash_in_kind() -> None:
+    assert t.clash(t.LENGTH_T, t.ANGLE_T) == t.Clash("mm", "deg", in_unit=True)
+    assert t.clash(t.ListT(t.LENGTH_T), t.ListT(t.ANGLE_T)) == t.Clash("mm", "deg", in_unit=True)
+    assert t.clash(t.LENGTH_T, t.STRING) == t.Clash("a quantity in mm", "a string", in_unit=False)
+    assert t.clash(t.LENGTH_T, t.VectorT(LENGTH)) is not None
+
+
+def test_records_of_one_kind_join_field_by_field() -> None:
+    joined = t.join(t.line_fit(PIXEL, LENGTH), t.line_fit(LENGTH, LENGTH))
+    assert isinstance(joined, t.RecordT) and joined.kind == "line fit"
+    assert joined.field("slope") == t.QuantityT(None)  # mm/px on one path, 1 on the other
+    assert joined.field("intercept") == t.LENGTH_T
+    assert t.join(t.EDGE, t.CIRCLE_FIT) == t.UNKNOWN
