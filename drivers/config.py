@@ -141,6 +141,9 @@ class ReplaySection(_Section):
 class CameraSection(_Section):
     driver: Literal["virtual", "opencv", "replay"] = "virtual"
     pixel_size_mm: Positive | None = None  # nominal k; the virtual camera's is the scene's
+    # the lens's data sheet, for the autofocus; the virtual camera's come from the scene
+    depth_of_field_mm: Positive | None = None
+    in_focus_blur_px: Positive | None = None  # blur σ at best focus, in nominal pixels
     u_axis: ImageAxis = "-Y"  # the machine direction image columns grow along
     v_axis: ImageAxis = "-Z"  # and rows
     opencv: OpenCVSection | None = None
@@ -154,6 +157,8 @@ class CameraSection(_Section):
         if self.driver == "virtual":
             if self.pixel_size_mm is not None:
                 raise ValueError("the virtual camera's pixel size is the scene's camera.pixel_size")
+            if self.depth_of_field_mm is not None or self.in_focus_blur_px is not None:
+                raise ValueError("the virtual camera's lens data come from the scene's camera")
             if (self.u_axis, self.v_axis) != ("-Y", "-Z"):
                 raise ValueError("the virtual camera is mounted as the conventions say")
         elif self.pixel_size_mm is None:
@@ -307,11 +312,14 @@ class LimitedAxes:
 
 
 class StampedCamera:
-    """A camera whose frames carry the axis readings and table angle at capture."""
+    """A camera whose frames carry the axis readings and table angle at capture, with its
+    lens's configured data (None where the configuration gives none)."""
 
     def __init__(self, camera: OpenCVCamera | ReplayCamera, axes: LinearAxes,
-                 table: RotaryTable) -> None:
+                 table: RotaryTable, lens: CameraSection) -> None:
         self.camera, self._axes, self._table = camera, axes, table
+        self.depth_of_field_mm = lens.depth_of_field_mm
+        self.in_focus_blur_px = lens.in_focus_blur_px
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -465,7 +473,7 @@ def build_machine(
         camera_description: dict[str, Any] = {"driver": "virtual"}
     else:
         real_camera = _real_camera(config)
-        camera = StampedCamera(real_camera, axes, table)
+        camera = StampedCamera(real_camera, axes, table, spec.camera)
         if isinstance(real_camera, OpenCVCamera):
             closers.append(real_camera.close)
         camera_description = real_camera.describe()

@@ -13,6 +13,7 @@ import pytest
 from rotcal.drivers.config import (
     ComposedMachine,
     ConfigError,
+    StampedCamera,
     checker_limits,
     load_machine,
     load_machine_config,
@@ -83,6 +84,7 @@ def test_the_hybrid_configuration_points_at_a_loopback_modbus_table() -> None:
         ("[camera]\ndriver = \"opencv\"\n[camera.opencv]\nsource = 0\n", "camera",
          "pixel_size_mm (nominal k) is needed"),
         ("[camera]\npixel_size_mm = 0.001\n", "camera", "the scene's camera.pixel_size"),
+        ("[camera]\ndepth_of_field_mm = 0.2\n", "camera", "lens data come from the scene"),
         ("[camera]\ndriver = \"replay\"\npixel_size_mm = 0.001\nu_axis = \"+X\"\n"
          "[camera.replay]\nfolder = \"x\"\n", "camera.u_axis", "'+Y', '-Y', '+Z' or '-Z'"),
         ("[axes]\nlimits_mm = { W = [0.0, 1.0] }\n", "axes.limits_mm.W", "'X', 'Y' or 'Z'"),
@@ -173,6 +175,23 @@ def test_a_replay_camera_is_stamped_with_the_machine_readings(tmp_path: Path) ->
     assert frame.table_deg == composed.table.read_angle()
     assert frame.readings_mm == {n: composed.axes.read(n) for n in ("X", "Y", "Z")}
     assert composed.camera.pixel_size_mm == 0.00115
+    assert isinstance(composed.camera, StampedCamera)
+    assert composed.camera.depth_of_field_mm is None  # none configured
+
+
+def test_a_real_cameras_lens_data_reach_the_autofocus(tmp_path: Path) -> None:
+    folder = tmp_path / "recorded"
+    folder.mkdir()
+    assert cv2.imwrite(str(folder / "0001.png"), np.zeros((20, 30), dtype=np.uint8))
+    text = DECIMATED + (
+        "[camera]\ndriver = \"replay\"\npixel_size_mm = 0.00115\n"
+        "depth_of_field_mm = 0.21\nin_focus_blur_px = 2.7\n"
+        "[camera.replay]\nfolder = \"recorded\"\n"
+    )
+    camera = load_machine(config_file(tmp_path, text), scene=SCENE).camera
+    # the interpreter reads these optional capabilities by name (rotcal/interpreter.py)
+    assert isinstance(camera, StampedCamera)
+    assert (camera.depth_of_field_mm, camera.in_focus_blur_px) == (0.21, 2.7)
 
 
 def test_an_unreachable_modbus_table_fails_cleanly_and_stop_never_raises(
