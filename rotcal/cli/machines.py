@@ -5,10 +5,13 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rotcal.cli.common import UsageError
 from rotcal.machine import AXIS_NAMES, AxisLimits, Machine
+
+if TYPE_CHECKING:  # the drivers are imported only when a run needs them
+    from rotcal.drivers.virtual.scene import Scene
 
 
 def add_machine_arguments(p: argparse.ArgumentParser, scene: bool = True) -> None:
@@ -100,7 +103,7 @@ class MachineChoice:
         return machine, provenance
 
 
-def _scene_facts(scene: Any) -> dict[str, Any]:
+def _scene_facts(scene: Scene) -> dict[str, Any]:
     """What the run record says of a virtual scene: its content and both of its seeds."""
     return {"scene": scene.to_provenance(), "seed": scene.seeds.run,
             "machine_seed": scene.seeds.machine}
