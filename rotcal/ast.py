@@ -150,6 +150,12 @@ class Edge(Expr):
     region: Expr | None = None
 
 
+class Shadow(Expr):
+    """`shadow [in REGION]` on the last capture: the share and centroid of its dark pixels."""
+
+    region: Expr | None = None
+
+
 class Seek(Expr):
     """`seek Y by STEP until edge vertical within TRAVEL`: its value is the edge found."""
 

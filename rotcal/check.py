@@ -104,6 +104,9 @@ class _ConstantActions:
     def edge(self, node: ast.Edge, evaluator: Evaluator) -> Value:
         raise NotConstant
 
+    def shadow(self, node: ast.Shadow, evaluator: Evaluator) -> Value:
+        raise NotConstant
+
     def seek(self, node: ast.Seek, evaluator: Evaluator) -> Value:
         raise NotConstant
 
@@ -974,6 +977,11 @@ def _edge_type(c: _Checker, e: ast.Edge, env: Env) -> t.Type:
     return t.EDGE
 
 
+def _shadow_type(c: _Checker, e: ast.Shadow, env: Env) -> t.Type:
+    _region_arg(c, e.region, env)
+    return t.SHADOW
+
+
 def _seek_type(c: _Checker, e: ast.Seek, env: Env) -> t.Type:
     c.check_axis_free(e.axis, e.span, env, "seeking along it")
     c.expect_dim(e.step, env, LENGTH, "a seek step")
@@ -1006,6 +1014,7 @@ _EXPRESSION_TYPES: dict[type[Any], ExpressionType] = {
     ast.Reading: _reading_type,
     ast.Focus: _focus_type,
     ast.Edge: _edge_type,
+    ast.Shadow: _shadow_type,
     ast.Seek: _seek_type,
 }
 

@@ -42,6 +42,8 @@ class Actions(Protocol):
 
     def edge(self, node: ast.Edge, evaluator: Evaluator) -> Value: ...
 
+    def shadow(self, node: ast.Shadow, evaluator: Evaluator) -> Value: ...
+
     def seek(self, node: ast.Seek, evaluator: Evaluator) -> Value: ...
 
     def call_procedure(self, node: ast.Call, args: list[Value]) -> Value: ...
@@ -73,6 +75,7 @@ class Evaluator:
             ast.Reading: self.actions.reading,
             ast.Focus: lambda e: self.actions.focus(e, self),
             ast.Edge: lambda e: self.actions.edge(e, self),
+            ast.Shadow: lambda e: self.actions.shadow(e, self),
             ast.Seek: lambda e: self.actions.seek(e, self),
         }
 

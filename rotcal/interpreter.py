@@ -54,6 +54,7 @@ from rotcal.vision.types import (
     NoEdgeError,
     Orientation,
     Polarity,
+    ShadowMeasurement,
     VisionError,
 )
 from rotcal.vision.types import Region as PixelRegion
@@ -74,6 +75,9 @@ class Vision(Protocol):
     def measure_edge(self, image: npt.NDArray[Any], orientation: Orientation, *,
                      region: PixelRegion | None = None, polarity: Polarity | None = None,
                      full_scale_level: float | None = None) -> EdgeMeasurement: ...
+
+    def measure_shadow(self, image: npt.NDArray[Any], *, region: PixelRegion | None = None,
+                       full_scale_level: float | None = None) -> ShadowMeasurement: ...
 
     def autofocus(self, stage: FocusStage, lower_mm: float, upper_mm: float, *,
                   region: PixelRegion | None = None,
@@ -558,16 +562,35 @@ class Interpreter:
                                         polarity=polarity,
                                         full_scale_level=2.0**frame.bit_depth - 1)
 
-    def edge(self, node: ast.Edge, evaluator: Evaluator) -> Value:
+    def _measured_frame(self, what: str, span: ast.Span) -> Frame:
+        """The last image, for `edge` or `shadow` to measure."""
         if self.last_frame is None:
-            raise RunError("no image yet: 'capture' (or focus, or seek) before 'edge'",
-                           node.span)
+            raise RunError(f"no image yet: 'capture' (or focus, or seek) before '{what}'",
+                           span)
+        return self.last_frame
+
+    def edge(self, node: ast.Edge, evaluator: Evaluator) -> Value:
+        frame = self._measured_frame("edge", node.span)
         region = self._region(node.region)
         try:
-            found = self._measure(self.last_frame, node.orientation, node.polarity, region)
+            found = self._measure(frame, node.orientation, node.polarity, region)
         except VisionError as exc:
             raise RunError(f"edge {node.orientation}: {exc}", node.span) from None
         return self._edge_value(found, node.span)
+
+    def shadow(self, node: ast.Shadow, evaluator: Evaluator) -> Value:
+        frame = self._measured_frame("shadow", node.span)
+        region = self._region(node.region)
+        try:
+            found = self.vision.measure_shadow(frame.pixels, region=region,
+                                               full_scale_level=2.0**frame.bit_depth - 1)
+        except VisionError as exc:
+            raise RunError(f"shadow: {exc}", node.span) from None
+        self._log("shadow", node.span, image=self.last_image, fraction=found.fraction,
+                  u_px=found.u_px, v_px=found.v_px, pixels=found.pixels)
+        return Record("shadow", {"fraction": Quantity(found.fraction),
+                                 "u": Quantity(found.u_px, PIXEL),
+                                 "v": Quantity(found.v_px, PIXEL)})
 
     def seek(self, node: ast.Seek, evaluator: Evaluator) -> Value:
         if node.axis in self.locked:

@@ -688,6 +688,11 @@ class _ToAst(Transformer[Token, Any]):
                     region=c[2], span=span)
         return self._expr(node, c[2:])
 
+    def shadow(self, children: list[Any]) -> ast.Expr:
+        span, c = _split(children)
+        node = _new(ast.Shadow, region=c[0], span=span)
+        return self._expr(node, c)
+
     def seek(self, children: list[Any]) -> ast.Expr:
         span, c = _split(children)
         node = _new(ast.Seek, axis=_text(c[0]), step=c[1], orientation=_text(c[2]),

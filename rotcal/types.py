@@ -108,6 +108,8 @@ EDGE = RecordT(
     ),
 )
 
+SHADOW = RecordT("shadow", (("fraction", NUMBER), ("u", PIXEL_T), ("v", PIXEL_T)))
+
 
 CALIBRATION = RecordT(
     "calibration",

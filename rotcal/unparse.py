@@ -94,6 +94,10 @@ def _edge(e: ast.Edge) -> tuple[int, str]:
     return 0, f"edge {e.orientation}{_polarity(e.polarity)}{_region(e.region)}"
 
 
+def _shadow(e: ast.Shadow) -> tuple[int, str]:
+    return 0, f"shadow{_region(e.region)}"
+
+
 def _seek(e: ast.Seek) -> tuple[int, str]:
     return 0, (f"seek {e.axis} by {_expr(e.step)} until edge {e.orientation}"
                f"{_polarity(e.polarity)} within {_expr(e.travel)}")
@@ -123,6 +127,7 @@ _EXPR_HANDLERS: dict[type[Any], Callable[[Any], tuple[int, str]]] = {
     ast.Call: lambda e: (_POSTFIX, f"{e.func}({_args(e.args)})"),
     ast.Focus: _focus,
     ast.Edge: _edge,
+    ast.Shadow: _shadow,
     ast.Seek: _seek,
 }
 

@@ -23,6 +23,7 @@ from rotcal.vision.types import (
     Orientation,
     Polarity,
     Region,
+    ShadowMeasurement,
 )
 
 Call = tuple[Any, ...]
@@ -130,13 +131,16 @@ class FakeMachine:
 
 @dataclass
 class FakeVision:
-    """Focus is best at `focus_at_mm`; an edge is seen when Y is within `edge_band_mm`."""
+    """Focus is best at `focus_at_mm`; an edge is seen when Y is within `edge_band_mm`, and
+    a shadow of `shadow_fraction` centred `shadow_u_px` right of the centre always."""
 
     focus_at_mm: float = 100.0
     edge_band_mm: tuple[float, float] = (-1e9, 1e9)
     edge_offset_px: float = 3.25
     machine: FakeMachine | None = None
     focus_captures: list[int] = field(default_factory=list)  # max_captures of each focus
+    shadow_fraction: float = 0.25
+    shadow_u_px: float = -12.5
 
     def measure_edge(self, image: npt.NDArray[Any], orientation: Orientation, *,
                      region: Region | None = None, polarity: Polarity | None = None,
@@ -147,6 +151,11 @@ class FakeVision:
             raise NoEdgeError("no edge in view")
         return EdgeMeasurement(orientation, self.edge_offset_px, 0.01, 0.5,
                                polarity or "rising", 0.02, 100, 100)
+
+    def measure_shadow(self, image: npt.NDArray[Any], *, region: Region | None = None,
+                       full_scale_level: float | None = None) -> ShadowMeasurement:
+        return ShadowMeasurement(self.shadow_fraction, self.shadow_u_px, 0.0,
+                                 round(self.shadow_fraction * image.size))
 
     def autofocus(self, stage: Any, lower_mm: float, upper_mm: float, *,
                   region: Region | None = None,

@@ -11,7 +11,7 @@ from rotcal.units import UNIT_NAMES
 
 KEYWORDS = frozenset("""
     program param include procedure end return move to by rotate table home lock unlock capture
-    focus along within between and captures edge seek until polarity in repeat as for if elif
+    focus along within between and captures edge shadow seek until polarity in repeat as for if elif
     else report check assert save calibration or not true false reading vertical horizontal
     rising falling X Y Z""".split())
 
@@ -61,10 +61,11 @@ focus = st.builds(lambda a, w, r, n: ast.Focus(axis=a, within=w, region=r, captu
                   focus_spans, st.none() | expressions, st.none() | expressions)
 edge = st.builds(lambda o, p, r: ast.Edge(orientation=o, polarity=p, region=r), orientations,
                  polarities, st.none() | expressions)
+shadow = st.builds(lambda r: ast.Shadow(region=r), st.none() | expressions)
 seek = st.builds(lambda a, s, o, p, t: ast.Seek(axis=a, step=s, orientation=o, polarity=p,
                                                 travel=t),
                  axes, expressions, orientations, polarities, expressions)
-values = st.one_of(expressions, focus, edge, seek)
+values = st.one_of(expressions, focus, edge, shadow, seek)
 
 simple_statements = st.one_of(
     st.builds(lambda n, v: ast.Assign(name=n, value=v), names, values),

@@ -117,6 +117,29 @@ report x1, y1, off
     assert values["off"] == {"value": 3.25, "unit": "px"}
 
 
+def test_shadow_measures_the_last_capture_and_is_journalled(tmp_path: Path) -> None:
+    vision = FakeVision(shadow_fraction=0.4, shadow_u_px=-20.0)
+    outcome, _ = run_text(tmp_path, """\
+capture
+s = shadow in region(0 px, 0 px, 8 px, 8 px)
+fraction = s.fraction
+u = s.u
+report fraction, u
+""", vision=vision)
+    values = outcome.result["values"]
+    assert values["fraction"]["value"] == pytest.approx(0.4)
+    assert values["u"] == {"value": -20.0, "unit": "px"}
+    logged = [e for e in journal(tmp_path) if e["event"] == "shadow"]
+    assert len(logged) == 1 and logged[0]["fraction"] == pytest.approx(0.4)
+    assert logged[0]["image"] is not None
+
+
+def test_shadow_before_any_capture_aborts(tmp_path: Path) -> None:
+    outcome, _ = run_text(tmp_path, "s = shadow\nreport s\n")
+    assert outcome.exit_code == 3 and outcome.error is not None
+    assert outcome.error["line"] == 1 and "before 'shadow'" in outcome.error["message"]
+
+
 def test_a_focus_capture_count_reaches_the_autofocus(tmp_path: Path) -> None:
     vision = FakeVision(focus_at_mm=120.0)
     outcome, _ = run_text(tmp_path, """\

@@ -1,4 +1,5 @@
-"""Vision primitives: focus measures, focus-curve peaks, autofocus, sub-pixel edges.
+"""Vision primitives: focus measures, focus-curve peaks, autofocus, sub-pixel edges,
+shadows.
 
 Pure functions over numpy images (uint8, uint16 or float; any size) plus `autofocus`,
 which drives any `FocusStage`. Conventions (pixel centres, offsets, angles, polarity,
@@ -11,6 +12,7 @@ from rotcal.vision.focus_measures import MEASURES, laplacian_measure, tenengrad_
 from rotcal.vision.focus_peak import FocusPeak, fit_focus_peak, focus_peak
 from rotcal.vision.images import read_grey
 from rotcal.vision.overlay import draw_edge_overlay
+from rotcal.vision.shadows import measure_shadow
 from rotcal.vision.types import (
     CompetingEdgesError,
     EdgeMeasurement,
@@ -21,6 +23,7 @@ from rotcal.vision.types import (
     Orientation,
     Polarity,
     Region,
+    ShadowMeasurement,
     VisionError,
 )
 
@@ -37,6 +40,7 @@ __all__ = [
     "Orientation",
     "Polarity",
     "Region",
+    "ShadowMeasurement",
     "VisionError",
     "autofocus",
     "draw_edge_overlay",
@@ -44,6 +48,7 @@ __all__ = [
     "focus_peak",
     "laplacian_measure",
     "measure_edge",
+    "measure_shadow",
     "read_grey",
     "tenengrad_measure",
 ]

@@ -58,6 +58,16 @@ class EdgeMeasurement:
 
 
 @dataclass(frozen=True)
+class ShadowMeasurement:
+    """The dark part of an image (below half of full scale): its share and its centroid."""
+
+    fraction: float  # dark pixels over the region's pixels, 0..1
+    u_px: float  # the dark pixels' centroid from the image centre, along +u; 0 if none
+    v_px: float  # the same along +v
+    pixels: int  # how many are dark
+
+
+@dataclass(frozen=True)
 class FocusSample:
     position_mm: float
     measure: float
