@@ -29,7 +29,7 @@ lint: $(STAMP)
 
 test: lint
 	bash .ci/install-system-packages.sh
-	$(BIN)/pytest
+	$(BIN)/pytest -n auto --durations=15
 
 bench: $(STAMP)
 	$(BIN)/python -m bench.run

@@ -559,8 +559,7 @@ class Interpreter:
     def _measure(self, frame: Frame, orientation: Orientation, polarity: Polarity | None,
                  region: PixelRegion | None) -> EdgeMeasurement:
         return self.vision.measure_edge(frame.pixels, orientation, region=region,
-                                        polarity=polarity,
-                                        full_scale_level=2.0**frame.bit_depth - 1)
+                                        polarity=polarity, full_scale_level=_full_scale(frame))
 
     def _measured_frame(self, what: str, span: ast.Span) -> Frame:
         """The last image, for `edge` or `shadow` to measure."""
@@ -583,7 +582,7 @@ class Interpreter:
         region = self._region(node.region)
         try:
             found = self.vision.measure_shadow(frame.pixels, region=region,
-                                               full_scale_level=2.0**frame.bit_depth - 1)
+                                               full_scale_level=_full_scale(frame))
         except VisionError as exc:
             raise RunError(f"shadow: {exc}", node.span) from None
         self._log("shadow", node.span, image=self.last_image, fraction=found.fraction,
@@ -637,6 +636,11 @@ class Interpreter:
                             residual_px=m.residual_px, points_used=m.points_used,
                             points_found=m.points_found, polarity=m.polarity)
         return Record("edge", fields)
+
+
+def _full_scale(frame: Frame) -> float:
+    """The grey level of a saturated pixel: a 12-bit camera's 4095 in 16-bit words."""
+    return 2.0**frame.bit_depth - 1
 
 
 def calibration_value(number: int, saved: Mapping[str, Any], span: ast.Span) -> Record:

@@ -131,8 +131,9 @@ class FakeMachine:
 
 @dataclass
 class FakeVision:
-    """Focus is best at `focus_at_mm`; an edge is seen when Y is within `edge_band_mm`, and
-    a shadow of `shadow_fraction` centred `shadow_u_px` right of the centre always."""
+    """Focus is best at `focus_at_mm`; an edge is seen when Y is within `edge_band_mm`; a
+    shadow of `shadow_fraction` is always seen `shadow_u_px` from the centre along +u (the
+    region and full scale each shadow was asked with are kept in `shadow_asked`)."""
 
     focus_at_mm: float = 100.0
     edge_band_mm: tuple[float, float] = (-1e9, 1e9)
@@ -141,6 +142,7 @@ class FakeVision:
     focus_captures: list[int] = field(default_factory=list)  # max_captures of each focus
     shadow_fraction: float = 0.25
     shadow_u_px: float = -12.5
+    shadow_asked: list[tuple[Region | None, float | None]] = field(default_factory=list)
 
     def measure_edge(self, image: npt.NDArray[Any], orientation: Orientation, *,
                      region: Region | None = None, polarity: Polarity | None = None,
@@ -154,6 +156,7 @@ class FakeVision:
 
     def measure_shadow(self, image: npt.NDArray[Any], *, region: Region | None = None,
                        full_scale_level: float | None = None) -> ShadowMeasurement:
+        self.shadow_asked.append((region, full_scale_level))
         return ShadowMeasurement(self.shadow_fraction, self.shadow_u_px, 0.0,
                                  round(self.shadow_fraction * image.size))
 

@@ -11,6 +11,7 @@ from hypothesis import settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
 
+from rotcal.vision import Region
 from tests.fakes import FakeMachine, FakeVision
 from tests.helpers import journal, result_json, run_text
 
@@ -132,6 +133,8 @@ report fraction, u
     logged = [e for e in journal(tmp_path) if e["event"] == "shadow"]
     assert len(logged) == 1 and logged[0]["fraction"] == pytest.approx(0.4)
     assert logged[0]["image"] is not None
+    # the region, in pixels, and the fake camera's 8-bit full scale reach the vision module
+    assert vision.shadow_asked == [(Region(0, 0, 8, 8), 255.0)]
 
 
 def test_shadow_before_any_capture_aborts(tmp_path: Path) -> None:

@@ -198,7 +198,7 @@ _LANES: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("motion", ("move", "rotate", "home")),
     ("capture", ("capture",)),
     ("focus", ("focus",)),
-    ("edge", ("edge",)),
+    ("edge", ("edge", "shadow")),
     ("lock", ("lock", "unlock")),
     ("call", ("call", "use_calibration")),
     ("result", ("report", "check", "budget", "save_calibration")),

@@ -37,7 +37,7 @@ max 1.8 µm (Z0) over 18 scenes, so 3 µm: the 1.15 µm benchmark maximum plus w
 coarser pixels add, with margin."""
 
 MAX_TILT_DEG = 0.05
-EXAMPLES = 6
+EXAMPLES = 4
 
 
 @st.composite

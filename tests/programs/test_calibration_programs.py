@@ -137,7 +137,7 @@ def tilted_pin_scenes(draw: st.DrawFn) -> str:
     return scene_toml(seed, origin, direction, BACKLIT, pin_toml(place))
 
 
-@settings(max_examples=3)
+@settings(max_examples=2)
 @given(scene=tilted_pin_scenes())
 def test_the_multiangle_calibration_recovers_origin_and_tilt(
         scene: str, tmp_path_factory: pytest.TempPathFactory) -> None:

@@ -38,15 +38,17 @@ report x, y
 
 
 def _find(tmp: Path, origin_off_mm: tuple[float, float], place_off_mm: tuple[float, float],
+          also: str = "",
           ) -> tuple[dict[str, Any], list[dict[str, Any]], tuple[float, float, float]]:
-    """Run FIND with the true origin and the pin's placement off by these (X, Y) amounts:
-    the run record, its journal, and what the scales read at the pin's true centre."""
+    """Run FIND with the true origin and the pin's placement off by these (X, Y) amounts,
+    and `also` (more objects) in the scene: the run record, its journal, and what the
+    scales read at the pin's true centre."""
     shutil.copytree(LIB, tmp / "lib")
     (tmp / "find.mprog").write_text(FIND, encoding="utf-8")
     origin = (GUESS_MM[0] + origin_off_mm[0], GUESS_MM[1] + origin_off_mm[1], GUESS_MM[2])
     place = (PIN_PLACE_MM[0] + place_off_mm[0], PIN_PLACE_MM[1] + place_off_mm[1])
     scene = tmp / "scene.toml"
-    scene.write_text(scene_toml(5, origin, (0.0, 0.0, 1.0), BACKLIT, pin_toml(place)),
+    scene.write_text(scene_toml(5, origin, (0.0, 0.0, 1.0), BACKLIT, pin_toml(place) + also),
                      encoding="utf-8")
     out = tmp / "run"
     main(["run", str(tmp / "find.mprog"), "--scene", str(scene), "--decimation",
@@ -62,7 +64,7 @@ def _find(tmp: Path, origin_off_mm: tuple[float, float], place_off_mm: tuple[flo
 @pytest.mark.parametrize(("origin_off_mm", "place_off_mm", "first_fraction"), [
     ((2.0, 2.0), (0.5, 0.5), "none"),       # 2.5 mm off in Y: not in view where expected
     ((-2.0, -2.0), (-0.5, -0.5), "none"),
-    ((-2.0, 1.4), (0.5, 0.5), "part"),      # 1.9 mm off: a sliver in view where expected
+    ((-2.0, 1.35), (0.5, 0.5), "part"),     # 1.85 mm off: a sliver (80 µm) in view
 ], ids=["plus", "minus", "sliver"])
 def test_pin_find_finds_a_pin_out_of_view_and_out_of_focus(
         origin_off_mm: tuple[float, float], place_off_mm: tuple[float, float],
@@ -70,10 +72,11 @@ def test_pin_find_finds_a_pin_out_of_view_and_out_of_focus(
     result, events, centre = _find(tmp_path, origin_off_mm, place_off_mm)
     assert result["status"] == "completed", result.get("error")
     shadows = [e["fraction"] for e in events if e["event"] == "shadow"]
+    assert shadows, "no shadow was measured"
     if first_fraction == "none":
         assert shadows[0] == 0.0
     else:
-        assert 0.01 <= shadows[0] < 0.1
+        assert 0.01 <= shadows[0] < 0.1   # 0.08 mm of the 2.355 mm field: 0.034
     values = result["values"]
     # 2.3 µm pixels: the centre to a few micrometres, against what the scales read there
     assert abs(values["x"]["value"] - centre[0]) * 1e3 < 8
@@ -86,3 +89,12 @@ def test_no_pin_within_the_search_is_a_clear_abort(tmp_path: Path) -> None:
     assert "no pin's shadow" in result["error"]["message"]
     assert [e["fraction"] for e in events if e["event"] == "shadow"] == [0.0, 0.0, 0.0]
     assert not [e for e in events if e["event"] == "focus"]   # nothing searched blind
+
+
+def test_a_second_pin_in_view_is_a_clear_abort_not_a_centre_between_them(
+        tmp_path: Path) -> None:
+    beside = (f'[[objects]]\nkind = "cylinder"\nname = "other"\nsize = [1.5, 25.0]\n'
+              f"position = [{PIN_PLACE_MM[0]}, {PIN_PLACE_MM[1] + 1.6}]\n")
+    result, _, _ = _find(tmp_path, (0.0, -0.8), (0.0, 0.0), also=beside)
+    assert result["status"] == "aborted"
+    assert "another part in view" in result["error"]["message"]
