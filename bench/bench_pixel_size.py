@@ -4,7 +4,7 @@ Each scene draws a seed (hence the machine: its scales' linear and periodic erro
 pixel size within ±0.1 % of the nominal, its roll within ±0.02°) and a true axis
 (bench/drawn_runs.py); the block stands where the program's default scene has it. The
 program runs unchanged at full resolution; its saved k and roll are compared with
-`reveal_truth`. Two worker processes; about 25 minutes.
+`reveal_truth`. Two worker processes; about 50 minutes on two cores.
 """
 
 from __future__ import annotations
@@ -53,6 +53,7 @@ def run() -> list[Section]:
     k_err_pct = [r.k_err_ppm / 1e4 for r in done if r.k_err_ppm is not None]
     stretches = [e for r in done for e in (r.stretch_err_ppm or [])]
     worst = max_abs(k_err_pct)
+    times = [r.time_s for r in done if r.time_s is not None]
     rows = [
         Row("pixel size error RMS", rms(k_err_pct), "%"),
         Row("pixel size error max", worst, "%", target="within 0.01 %", met=worst < 0.01),
@@ -63,8 +64,9 @@ def run() -> list[Section]:
             note="the scale's periodic slope and the 0.5 µm reading steps"),
         Row("camera roll error RMS", rms([r.roll_err_arcsec for r in done
                                           if r.roll_err_arcsec is not None]), "arcsec"),
-        Row("machine time per pixel-size calibration", float(np.mean(
-            [r.time_s for r in done])), "s"),
+        Row("machine time per pixel-size calibration, mean", float(np.mean(times)), "s"),
+        Row("machine time per pixel-size calibration, max", max(times, default=math.nan), "s",
+            target="under 60 s", met=max(times, default=math.inf) < 60),
         Row("captures per pixel-size calibration", float(np.mean(
             [r.captures for r in done])), "1"),
         Row("runs that failed", float(sum(1 for r in results if r.failure)), "1"),
