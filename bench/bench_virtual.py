@@ -79,6 +79,12 @@ def speed_rows() -> list[Row]:
     small.axes.move_to({"X": _front_x(), "Y": edge_y + 0.3, "Z": float(ORIGIN[2] + 15.0)})
     rows.append(Row("decimated capture (4×: 512 × 384), as the tests use", _ms_per_capture(small),
                     "ms"))
+    pins = VirtualMachine(load_scene(SCENES / "verify_axis_iso10360_3.toml"), decimation=4)
+    pins.axes.move_to({"X": float(ORIGIN[0] + 6.0 - 0.75), "Y": float(ORIGIN[1] + 1.3),
+                       "Z": float(ORIGIN[2] + 12.0)})
+    rows.append(Row("decimated capture (4×), a pin's edge, two pins on the table "
+                    "(iso10360_3 scene)", _ms_per_capture(pins), "ms",
+                    note="three bodies: occlusion sought within the image's reach"))
     return rows
 
 

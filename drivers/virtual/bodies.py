@@ -77,7 +77,11 @@ class Body(Protocol):
         """x (mm) where the ray through a pixel point first meets the body, or None."""
         ...
 
-    def patches(self, view: View, blur: Blur, lighting: Lighting) -> list[Patch]: ...
+    def patches(self, view: View, blur: Blur, lighting: Lighting, silhouette: pg.Polygon
+                ) -> list[Patch]:
+        """The visible surface in patches; `silhouette` is the body's own in this view
+        (the renderer has it already, and a cylinder's costs a hull of its rims)."""
+        ...
 
 
 def within_reach(poly: pg.Polygon, view: View, blur: Blur) -> pg.Polygon:
@@ -212,7 +216,8 @@ class ConvexPolyhedron:
                 return None
         return enter if enter <= leave else None
 
-    def patches(self, view: View, blur: Blur, lighting: Lighting) -> list[Patch]:
+    def patches(self, view: View, blur: Blur, lighting: Lighting, silhouette: pg.Polygon
+                ) -> list[Patch]:
         plane = view.plane_affine()  # (y, z) = plane · (u, v, 1)
         focus_x = view.focus_mm[0]
         out: list[Patch] = []
@@ -343,7 +348,8 @@ class Cylinder:
             return None
         return float(view.focus_mm[0] + t[0])
 
-    def patches(self, view: View, blur: Blur, lighting: Lighting) -> list[Patch]:
+    def patches(self, view: View, blur: Blur, lighting: Lighting, silhouette: pg.Polygon
+                ) -> list[Patch]:
         """The side, cut into strips along the projected axis by the depth of its front,
         and the cap that faces the camera (if the axis tilts), cut by its plane's depth.
 
@@ -351,7 +357,7 @@ class Cylinder:
         tilted pin is sharp at a different x at each height; the strips' bounds allow for
         the rim's depth changing along the visible length.
         """
-        sil = within_reach(self.silhouette(view), view, blur)
+        sil = within_reach(silhouette, view, blur)
         if pg.is_empty(sil):
             return []
         plane = view.plane_affine()
