@@ -4,7 +4,7 @@ Each scene draws a seed (hence the machine: its scales' linear and periodic erro
 pixel size within ±0.1 % of the nominal, its roll within ±0.02°) and a true axis
 (bench/drawn_runs.py); the block stands where the program's default scene has it. The
 program runs unchanged at full resolution; its saved k and roll are compared with
-`reveal_truth`. Two worker processes; about 50 minutes on two cores.
+`reveal_truth`. Two worker processes; about an hour on two cores (65 min on 2026-12-17).
 """
 
 from __future__ import annotations

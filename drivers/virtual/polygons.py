@@ -116,7 +116,7 @@ def subtract(a: Polygon, b: Polygon) -> list[Polygon]:
 
     Each edge of b that a reaches past cuts off the piece of what is left beyond it.
     """
-    if is_empty(intersect(a, b)):
+    if len(b) < 3 or is_empty(intersect(a, b)):
         return [a]
     normals, offsets = _edge_halfplanes(ccw(b))
     pieces: list[Polygon] = []
@@ -161,7 +161,7 @@ def hull(points: npt.NDArray[np.float64]) -> Polygon:
 
 
 # directions in counter-clockwise order: their extreme points go round the hull in order
-_OCTANTS = np.array([[-1.0, 0.0], [-1.0, -1.0], [0.0, -1.0], [1.0, -1.0],
+_DIRECTIONS = np.array([[-1.0, 0.0], [-1.0, -1.0], [0.0, -1.0], [1.0, -1.0],
                      [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [-1.0, 1.0]])
 _INTERIOR_MARGIN = 1e-9  # × extent²: how far inside (as a cross product) a point is dropped
 
@@ -169,7 +169,7 @@ _INTERIOR_MARGIN = 1e-9  # × extent²: how far inside (as a cross product) a po
 def _drop_interior(pts: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """The points less those well inside the polygon of the extremes in eight directions
     (Akl–Toussaint): they cannot be hull vertices, and a cylinder's rims are half such."""
-    extremes = list(dict.fromkeys(int(i) for i in np.argmax(pts @ _OCTANTS.T, axis=0)))
+    extremes = list(dict.fromkeys(int(i) for i in np.argmax(pts @ _DIRECTIONS.T, axis=0)))
     if len(extremes) < 3:
         return pts
     corners = pts[extremes]

@@ -47,7 +47,7 @@ def test_intersect_is_clipping_by_every_edge(a: pg.Polygon, b: pg.Polygon) -> No
     got, want = pg.intersect(a, b), _clipped_by_every_edge(a, b)
     scale = max(_area(a), _area(b), 1.0)
     assert abs(_area(got) - _area(want)) <= 1e-9 * scale
-    if not pg.is_empty(want):
+    if _area(want) > 1e-6 * scale:  # a sliver's centroid is rounding noise
         assert np.allclose(pg.centroid(got), pg.centroid(want), atol=1e-6)
 
 
@@ -63,16 +63,19 @@ def test_subtract_leaves_what_the_intersection_does_not_hold(a: pg.Polygon, b: p
         assert _area(pg.intersect(p, b)) <= 1e-8 * scale
 
 
-def test_disjoint_polygons_do_not_intersect() -> None:
+def test_disjoint_or_empty_polygons_take_nothing_away() -> None:
     square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     assert len(pg.intersect(square, square + 1.5)) == 0
     assert len(pg.subtract(square, square + 1.5)) == 1
+    (rest,) = pg.subtract(square, pg.EMPTY)
+    assert _area(rest) == 1.0
 
 
-def _is_convex_ccw(poly: pg.Polygon) -> bool:
+def _is_convex_ccw(poly: pg.Polygon, extent: float) -> bool:
+    """Every turn to the left, but for rounding (nearly collinear points far out)."""
     edge = np.roll(poly, -1, axis=0) - poly
     turn = edge[:, 0] * np.roll(edge[:, 1], -1) - edge[:, 1] * np.roll(edge[:, 0], -1)
-    return bool((turn > 0).all())
+    return bool((turn > -1e-9 * extent ** 2).all()) and pg.signed_area(poly) > 0
 
 
 @given(st.lists(st.tuples(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4)), min_size=3,
@@ -83,12 +86,12 @@ def test_hull_encloses_its_points_with_points_for_vertices(raw: list[tuple[float
     poly = pg.hull(points)
     if pg.is_empty(poly):
         return  # all on a line
-    assert _is_convex_ccw(poly)
+    extent = float(np.ptp(points, axis=0).max())
+    assert _is_convex_ccw(poly, extent)
     assert {tuple(p) for p in poly.tolist()} <= {tuple(p) for p in points.tolist()}
     edge = np.roll(poly, -1, axis=0) - poly
     rel = points[:, None, :] - poly[None, :, :]
     cross = edge[:, 0] * rel[:, :, 1] - edge[:, 1] * rel[:, :, 0]
-    extent = float(np.ptp(points, axis=0).max())
     assert (cross >= -1e-9 * extent ** 2).all()
 
 
