@@ -54,6 +54,7 @@ def run() -> list[Section]:
     stretches = [e for r in done for e in (r.stretch_err_ppm or [])]
     worst = max_abs(k_err_pct)
     times = [r.time_s for r in done if r.time_s is not None]
+    slowest = max(times, default=math.nan)
     rows = [
         Row("pixel size error RMS", rms(k_err_pct), "%"),
         Row("pixel size error max", worst, "%", target="within 0.01 %", met=worst < 0.01),
@@ -65,8 +66,8 @@ def run() -> list[Section]:
         Row("camera roll error RMS", rms([r.roll_err_arcsec for r in done
                                           if r.roll_err_arcsec is not None]), "arcsec"),
         Row("machine time per pixel-size calibration, mean", float(np.mean(times)), "s"),
-        Row("machine time per pixel-size calibration, max", max(times, default=math.nan), "s",
-            target="under 60 s", met=max(times, default=math.inf) < 60),
+        Row("machine time per pixel-size calibration, max", slowest, "s",
+            target="under 60 s", met=slowest < 60),
         Row("captures per pixel-size calibration", float(np.mean(
             [r.captures for r in done])), "1"),
         Row("runs that failed", float(sum(1 for r in results if r.failure)), "1"),

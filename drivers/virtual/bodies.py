@@ -77,10 +77,11 @@ class Body(Protocol):
         """x (mm) where the ray through a pixel point first meets the body, or None."""
         ...
 
-    def patches(self, view: View, blur: Blur, lighting: Lighting, silhouette: pg.Polygon
+    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon
                 ) -> list[Patch]:
-        """The visible surface in patches; `silhouette` is the body's own in this view
-        (the renderer has it already, and a cylinder's costs a hull of its rims)."""
+        """The visible surface in patches; `visible` is the part of the body's silhouette
+        within reach of the image (`within_reach`), which the renderer has already (a
+        cylinder's silhouette costs a hull of its rims)."""
         ...
 
 
@@ -216,7 +217,7 @@ class ConvexPolyhedron:
                 return None
         return enter if enter <= leave else None
 
-    def patches(self, view: View, blur: Blur, lighting: Lighting, silhouette: pg.Polygon
+    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon
                 ) -> list[Patch]:
         plane = view.plane_affine()  # (y, z) = plane · (u, v, 1)
         focus_x = view.focus_mm[0]
@@ -348,7 +349,7 @@ class Cylinder:
             return None
         return float(view.focus_mm[0] + t[0])
 
-    def patches(self, view: View, blur: Blur, lighting: Lighting, silhouette: pg.Polygon
+    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon
                 ) -> list[Patch]:
         """The side, cut into strips along the projected axis by the depth of its front,
         and the cap that faces the camera (if the axis tilts), cut by its plane's depth.
@@ -357,8 +358,7 @@ class Cylinder:
         tilted pin is sharp at a different x at each height; the strips' bounds allow for
         the rim's depth changing along the visible length.
         """
-        sil = within_reach(silhouette, view, blur)
-        if pg.is_empty(sil):
+        if pg.is_empty(visible):
             return []
         plane = view.plane_affine()
         focus_x = view.focus_mm[0]
@@ -372,16 +372,16 @@ class Cylinder:
         along = along_dir @ plane - np.array([0.0, 0.0, along_dir @ self.base[1:]])
         # defocus of the axis (the rim, where the side is edge-on) where it projects on a pixel
         near_grad = (a[0] / a_yz) * along + np.array([0.0, 0.0, self.base[0] - focus_x])
-        near_at = sil @ near_grad[:2] + near_grad[2]
+        near_at = visible @ near_grad[:2] + near_grad[2]
         slack = 2.0 * r * a[0] ** 2  # the front's axial height differs from its pixel's
         near_lo, near_hi = float(near_at.min()) - slack, float(near_at.max()) + slack
-        rho = sil @ grad[:2] + grad[2]
+        rho = visible @ grad[:2] + grad[2]
         rho_lo = 0.0 if rho.min() <= 0.0 <= rho.max() else float(np.abs(rho).min())
         rho_hi = float(np.abs(rho).max())
         levels = blur.levels(near_lo - math.sqrt(max(r * r - min(rho_lo, r) ** 2, 0.0)),
                              near_hi - math.sqrt(max(r * r - min(rho_hi, r) ** 2, 0.0)))
         cache: dict[str, tuple[Image, Image, Image]] = {}
-        box = bounding_roi(sil)  # every patch's ROI lies inside
+        box = bounding_roi(visible)  # every patch's ROI lies inside
 
         def surface(roi: Roi) -> tuple[Image, Image, Image]:
             """(shade, defocus mm, on the cap), once per view on the visible box, then cut."""
@@ -404,8 +404,8 @@ class Cylinder:
         def support(lo: float, hi: float) -> list[pg.Polygon]:
             a_, b_ = rho_of(lo, near_hi), rho_of(hi, near_lo)
             if a_ == 0.0:
-                return [_strip(sil, grad, -b_, b_)]
-            return [_strip(sil, grad, a_, b_), _strip(sil, grad, -b_, -a_)]
+                return [_strip(visible, grad, -b_, b_)]
+            return [_strip(visible, grad, a_, b_), _strip(visible, grad, -b_, -a_)]
 
         def shade(roi: Roi) -> Image:
             return surface(roi)[0].copy()
@@ -413,9 +413,9 @@ class Cylinder:
         def defocus(roi: Roi) -> Vec:
             return surface(roi)[1].astype(np.float64)
 
-        cap_band = self._cap_band(sil, along, view.pixel_mm)
+        cap_band = self._cap_band(visible, along, view.pixel_mm)
         if cap_band is None:
-            return blended_patches(sil, levels, focus_x, shade, defocus, support)
+            return blended_patches(visible, levels, focus_x, shade, defocus, support)
         band, cap_grad = cap_band
         # the cap's plane: x = cap_grad · (u, v, 1) + focus x
         cap_grad = cap_grad @ np.vstack([plane, [0.0, 0.0, 1.0]]) - np.array(
@@ -429,7 +429,7 @@ class Cylinder:
         def on_cap(roi: Roi) -> Image:
             return surface(roi)[2].copy()
 
-        return (blended_patches(sil, levels, focus_x, shade, defocus, support, on_side)
+        return (blended_patches(visible, levels, focus_x, shade, defocus, support, on_side)
                 + blended_patches(band, cap_levels, focus_x, shade, defocus,
                                   lambda lo, hi: [_strip(band, cap_grad, lo, hi)], on_cap))
 

@@ -162,7 +162,7 @@ def hull(points: npt.NDArray[np.float64]) -> Polygon:
 
 # directions in counter-clockwise order: their extreme points go round the hull in order
 _DIRECTIONS = np.array([[-1.0, 0.0], [-1.0, -1.0], [0.0, -1.0], [1.0, -1.0],
-                     [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [-1.0, 1.0]])
+                        [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [-1.0, 1.0]])
 _INTERIOR_MARGIN = 1e-9  # × extent²: how far inside (as a cross product) a point is dropped
 
 

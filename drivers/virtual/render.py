@@ -29,16 +29,15 @@ _MIN_OVERLAP_PX2 = 1e-6  # overlaps smaller than this hide nothing a pixel could
 _COARSE_SIGMA_PX = 4.0  # blurs wider than 2× this run on a coarser grid
 
 
-def _occluders(bodies: list[Body], sils: list[pg.Polygon], view: View, blur: Blur
+def _occluders(bodies: list[Body], sils: list[pg.Polygon], seen: list[pg.Polygon], view: View
                ) -> list[list[pg.Polygon]]:
     """For each body, the silhouettes of the bodies in front of it.
 
     Only overlaps the sensor can see count: they are sought between the silhouettes' parts
-    within reach of the image (every patch lies there), far smaller polygons than a whole
-    pin or the table seen from the side.
+    within reach of the image (`seen`: every patch lies there), far smaller polygons than
+    a whole pin or the table seen from the side.
     """
     front: list[list[pg.Polygon]] = [[] for _ in bodies]
-    seen = [within_reach(s, view, blur) for s in sils]
     for i in range(len(bodies)):
         for j in range(i + 1, len(bodies)):
             if pg.is_empty(seen[i]) or pg.is_empty(seen[j]):
@@ -63,11 +62,12 @@ def render(bodies: list[Body], view: View, blur: Blur, lighting: Lighting
     h, w = view.height_px, view.width_px
     image = np.full((h, w), lighting.backlight, dtype=np.float32)
     sils = [b.silhouette(view) for b in bodies]
-    front = _occluders(bodies, sils, view, blur)
-    for body, sil, hiding in zip(bodies, sils, front, strict=True):
+    seen = [within_reach(s, view, blur) for s in sils]
+    front = _occluders(bodies, sils, seen, view)
+    for body, sil, visible, hiding in zip(bodies, sils, seen, front, strict=True):
         if pg.is_empty(sil):
             continue
-        for patch in body.patches(view, blur, lighting, sil):
+        for patch in body.patches(view, blur, lighting, visible):
             sigma_px = blur.sigma_mm(patch.depth_mm - view.focus_mm[0]) / view.pixel_mm
             reach = blur_radius_px(sigma_px) + 1.0
             poly = pg.clip_rect(patch.polygon, -reach, -reach, w - 1 + reach, h - 1 + reach)
