@@ -4,13 +4,14 @@ Full resolution (decimation 1), default noise, over N_SCENES drawn scenes inside
 acceptance ranges (tests/programs/scene_draw.py: origin ±2 mm of guess in X, Y, Z, no tilt,
 block L 15–25, H 20–40, W 30–50 mm, centre ±3 mm of the axis, yaw ±0.1°). Then the paper's
 verification, verify_gauge_block.mprog (10 lengths of the 80 mm gauge block), after our
-calibration on the first VERIFY_SCENES scenes (all of them). Two worker processes; about 45
-minutes.
+calibration on the first VERIFY_SCENES scenes (all of them). Two worker processes; 100 to
+140 minutes on 2 cores (results.json keeps each run's time).
 
 The verification runs on the calibration's machine: its scene takes the calibration scene's
 seed as its machine seed (the same scales, pixel size and roll) and a seed of its own for the
-run's noise. The section also gives, from the truth, the CMM's own X-scale error over the
-gauge, which no axis calibration can remove, and each length with that error taken out.
+run's noise. The section also gives, from the truth, the CMM's own X-scale error between
+where the calibration focused (the block's faces) and where the verification focused (the
+gauge's), which no axis calibration can remove, and each length with that error taken out.
 """
 
 from __future__ import annotations
@@ -67,7 +68,7 @@ class SceneResult:
     paper: Outcome
     lengths_mm: tuple[float, ...]  # empty unless this scene was verified
     verify_failure: str
-    x_scale_um: float  # 2·e(X0) − e(XA) − e(XB): the CMM's own X-scale error over the gauge
+    x_scale_um: float  # e(X1) + e(X2) − e(XA) − e(XB): the CMM's X-scale error, block to gauge
 
 
 def _outcome(run: Run, scene: BlockScene) -> Outcome:
@@ -90,15 +91,19 @@ def _scene(index: int) -> BlockScene:
     return draw_block_scene(lambda lo, hi: float(rng.uniform(lo, hi)), seed=1000 + index)
 
 
-def _own_x_scale_um(work: Path, origin_x_mm: float) -> float:
-    """How the CMM's X scale moves a length 2·X0 − XA − XB, µm: its error at X0 against its
-    error at the two faces (both come to X0 − L/2 ∓ the gauge's offset, turned by 180°)."""
+def _own_x_scale_um(work: Path, scene: BlockScene) -> float:
+    """How the CMM's X scale moves a length 2·X0 − XA − XB, µm. The calibration's X0 is
+    (X1 + X2 + L)/2 (eq. 3) with X1 and X2 focused on the block's faces, at X0 − L/2 ± its
+    offset; XA and XB at X0 − 40 mm ± the gauge's. So the length carries
+    e(X1) + e(X2) − e(XA) − e(XB): the scale's error between the two pairs of places."""
     gauge_scene = load_scene(work / "gauge.toml")
     error = reveal_truth(VirtualMachine(gauge_scene)).scales["X"].at
-    offset = gauge_scene.objects[0].position[0]
-    faces = (origin_x_mm - GAUGE_NOMINAL_MM / 2 + offset, origin_x_mm - GAUGE_NOMINAL_MM / 2
-             - offset)
-    return UM_PER_MM * (2.0 * error(origin_x_mm) - error(faces[0]) - error(faces[1]))
+    x0 = scene.origin_mm[0]
+    block, gauge = scene.position_mm[0], gauge_scene.objects[0].position[0]
+    block_faces = (x0 - scene.thickness_mm / 2 + block, x0 - scene.thickness_mm / 2 - block)
+    gauge_faces = (x0 - GAUGE_NOMINAL_MM / 2 + gauge, x0 - GAUGE_NOMINAL_MM / 2 - gauge)
+    return UM_PER_MM * (sum(error(x) for x in block_faces)
+                        - sum(error(x) for x in gauge_faces))
 
 
 def _one(index: int) -> SceneResult:
@@ -117,7 +122,7 @@ def _one(index: int) -> SceneResult:
                             .get("value", []))
             if check.exit_code != 0:
                 verify_failure = f"exit {check.exit_code}: {check.result.get('error')}"
-            x_scale_um = _own_x_scale_um(work, scene.origin_mm[0])
+            x_scale_um = _own_x_scale_um(work, scene)
         paper = _outcome(calibrate(CALIBRATE_PAPER, scene, work), scene)
     return SceneResult(index, scene, ours, paper, lengths, verify_failure, x_scale_um)
 
@@ -198,9 +203,12 @@ def _verify_section(results: list[SceneResult]) -> Section:
         UM_PER_MM * (_mean(r.lengths_mm) - GAUGE_NOMINAL_MM) - 2.0 * r.ours.error_um[0]
         for r in verified if r.ours.error_um is not None]), "µm",
         note="what remains when the calibration's X0 error is taken out"))
-    section.rows.append(Row("the CMM's own X scale, 2·e(X0) − e(XA) − e(XB), RMS",
-                            rms([r.x_scale_um for r in verified]), "µm",
-                            note="the CMM's error over the gauge: no axis calibration sees it"))
+    scale_um = [r.x_scale_um for r in verified]
+    section.rows.append(Row("the CMM's own X scale, e(X1) + e(X2) − e(XA) − e(XB), RMS",
+                            rms(scale_um), "µm", note="the scale's error between the block's "
+                            "faces and the gauge's: no axis calibration sees it"))
+    section.rows.append(Row("the CMM's own X scale, e(X1) + e(X2) − e(XA) − e(XB), max |·|",
+                            max_abs(scale_um), "µm"))
     rest = [UM_PER_MM * (x - GAUGE_NOMINAL_MM) - r.x_scale_um for r in verified
             for x in r.lengths_mm]
     section.rows.append(Row("length error less the CMM's own X scale, max |·|",
@@ -216,6 +224,7 @@ def _verify_section(results: list[SceneResult]) -> Section:
         section.notes.append(f"{_describe(r)}: lengths − 80 mm (µm) "
                              + ", ".join(f"{UM_PER_MM * (x - GAUGE_NOMINAL_MM):+.2f}"
                                          for x in r.lengths_mm)
+                             + f"; the CMM's X scale {r.x_scale_um:+.2f} µm"
                              + (f"; {r.verify_failure}" if r.verify_failure else ""))
     for r in results[:VERIFY_SCENES]:
         if not r.lengths_mm:
