@@ -99,11 +99,15 @@ def _own_x_scale_um(work: Path, scene: BlockScene) -> float:
     gauge_scene = load_scene(work / "gauge.toml")
     error = reveal_truth(VirtualMachine(gauge_scene)).scales["X"].at
     x0 = scene.origin_mm[0]
-    block, gauge = scene.position_mm[0], gauge_scene.objects[0].position[0]
-    block_faces = (x0 - scene.thickness_mm / 2 + block, x0 - scene.thickness_mm / 2 - block)
-    gauge_faces = (x0 - GAUGE_NOMINAL_MM / 2 + gauge, x0 - GAUGE_NOMINAL_MM / 2 - gauge)
-    return UM_PER_MM * (sum(error(x) for x in block_faces)
-                        - sum(error(x) for x in gauge_faces))
+
+    def faces(length_mm: float, offset_mm: float) -> float:
+        """The scale's error summed at the two faces the camera focuses: one at 0°, the
+        other brought round by the half turn."""
+        near = x0 - length_mm / 2
+        return error(near + offset_mm) + error(near - offset_mm)
+
+    return UM_PER_MM * (faces(scene.thickness_mm, scene.position_mm[0])
+                        - faces(GAUGE_NOMINAL_MM, gauge_scene.objects[0].position[0]))
 
 
 def _one(index: int) -> SceneResult:

@@ -71,9 +71,14 @@ def test_disjoint_or_empty_polygons_take_nothing_away() -> None:
     assert _area(rest) == 1.0
 
 
+def _edges(poly: pg.Polygon) -> pg.Polygon:
+    """Each vertex's edge to the next, as vectors."""
+    return np.roll(poly, -1, axis=0) - poly
+
+
 def _is_convex_ccw(poly: pg.Polygon, extent: float) -> bool:
     """Every turn to the left, but for rounding (nearly collinear points far out)."""
-    edge = np.roll(poly, -1, axis=0) - poly
+    edge = _edges(poly)
     turn = edge[:, 0] * np.roll(edge[:, 1], -1) - edge[:, 1] * np.roll(edge[:, 0], -1)
     return bool((turn > -1e-9 * extent ** 2).all()) and pg.signed_area(poly) > 0
 
@@ -89,7 +94,7 @@ def test_hull_encloses_its_points_with_points_for_vertices(raw: list[tuple[float
     extent = float(np.ptp(points, axis=0).max())
     assert _is_convex_ccw(poly, extent)
     assert {tuple(p) for p in poly.tolist()} <= {tuple(p) for p in points.tolist()}
-    edge = np.roll(poly, -1, axis=0) - poly
+    edge = _edges(poly)
     rel = points[:, None, :] - poly[None, :, :]
     cross = edge[:, 0] * rel[:, :, 1] - edge[:, 1] * rel[:, :, 0]
     assert (cross >= -1e-9 * extent ** 2).all()
