@@ -187,16 +187,22 @@ def _sqrt(q: Quantity) -> Quantity:
     return Quantity(math.sqrt(q.value), power_dimension(q.dim, 0.5))
 
 
-def _trig_dim(d: Dimension | None) -> Dimension | None:
-    if d is not None and d not in (ANGLE, DIMENSIONLESS):
-        raise SignatureError("sin(), cos() and tan() take an angle or a plain number")
-    return DIMENSIONLESS
+def _trig_dim(name: str) -> Callable[[Dimension | None], Dimension | None]:
+    def rule(d: Dimension | None) -> Dimension | None:
+        if d is not None and d != ANGLE:
+            what = "a plain number" if d.is_dimensionless else f"a quantity in {display_unit(d)}"
+            raise SignatureError(f"{name}() takes an angle, not {what}: write its unit, "
+                                 f"e.g. {name}(90 deg)")
+        return DIMENSIONLESS
+
+    return rule
 
 
-def _trig(fn: Callable[[float], float]) -> Callable[[Quantity], Quantity]:
+def _trig(name: str, fn: Callable[[float], float]) -> Callable[[Quantity], Quantity]:
     def evaluate(q: Quantity) -> Quantity:
-        if q.dim not in (ANGLE, DIMENSIONLESS):
-            raise EvalError("sin(), cos() and tan() take an angle or a plain number")
+        if q.dim != ANGLE:
+            hint = f"write {q.value:g} deg" if q.dim.is_dimensionless else "give it an angle"
+            raise EvalError(f"{name}() takes an angle, not {kind_of(q)} ({q}): {hint}")
         return Quantity(fn(q.value))
 
     return evaluate
@@ -472,7 +478,7 @@ def _register(*builtins: Builtin) -> dict[str, Builtin]:
 _sqrt_rule, _sqrt_eval = _unary_quantity("sqrt", _sqrt_dim, _sqrt)
 _abs_rule, _abs_eval = _unary_quantity("abs", lambda d: d, lambda q: Quantity(abs(q.value), q.dim))
 _trig_rules = {
-    name: _unary_quantity(name, _trig_dim, _trig(fn))
+    name: _unary_quantity(name, _trig_dim(name), _trig(name, fn))
     for name, fn in (("sin", math.sin), ("cos", math.cos), ("tan", math.tan))
 }
 

@@ -17,7 +17,7 @@ from typing import Any
 from rotcal import ast
 from rotcal import types as t
 from rotcal.builtins import BUILTINS, RUNTIME_FUNCTIONS, SignatureError
-from rotcal.diagnostics import Diagnostic, RotcalSyntaxError
+from rotcal.diagnostics import Diagnostic, RotcalSyntaxError, Severity, call_chain
 from rotcal.evaluate import Evaluator, LocatedError
 from rotcal.loader import ProgramUnit
 from rotcal.machine import AxisLimits
@@ -38,9 +38,11 @@ from rotcal.units import (
 )
 from rotcal.values import Record, Region, Value, Vector
 from rotcal.vision.types import MIN_FOCUS_CAPTURES
-from rotcal.walk import calls_in, descendants, names_read
+from rotcal.walk import calls_in, names_read
 
 AXES = ("X", "Y", "Z")
+MAX_CHECKED_CALL_DEPTH = 32
+MAX_CHECKED_SIGNATURES = 4096
 FUNCTION_NAMES = frozenset(BUILTINS) | frozenset(RUNTIME_FUNCTIONS)
 
 
@@ -164,19 +166,36 @@ class Env:
         self.rebound.add(name)
 
 
-def _join_into(env: Env, paths: list[Env]) -> None:
+def _join_into(c: _Checker, env: Env, paths: list[Env]) -> None:
     """Make `env` what is known after control reaches one point from any of `paths`.
 
-    Paths start as copies of `env`, so only the names a path rebound need joining.
+    Paths start as copies of `env`, so only the names a path rebound need joining. A name
+    that holds a quantity of one dimension on one path and of another on another is an
+    error: no later use could be checked, and a path not taken in a run would go unseen.
     """
-    for name in set().union(*(p.rebound for p in paths)):
+    for name in sorted(set().union(*(p.rebound for p in paths))):
         known = [s for s in (p.symbols.get(name) for p in paths) if s is not None]
+        _dimension_conflict(c, name, known)
         ty = known[0].type
         for s in known[1:]:
             ty = t.join(ty, s.type)
         defs = frozenset().union(*(s.definitions for s in known))
         env.bind(name, Symbol(ty, defs, known[0].kind))
     env.locks = _join_locks([p.locks for p in paths])
+
+
+def _dimension_conflict(c: _Checker, name: str, symbols: list[Symbol]) -> None:
+    first: dict[Dimension, Symbol] = {}
+    for symbol in symbols:
+        dim = _quantity_dim(symbol.type)
+        if dim is not None:
+            first.setdefault(dim, symbol)
+    if len(first) < 2:
+        return
+    (dim_a, _), (dim_b, other) = list(first.items())[:2]
+    where = max((d.span for d in other.definitions), key=lambda s: (s.line, s.column))
+    c.error(f"'{name}' is {_in_unit(dim_b)} here but {_in_unit(dim_a)} on another path",
+            where)
 
 
 # ---------------------------------------------------------------- the checker
@@ -193,12 +212,30 @@ class _Checker:
     definitions: list[Definition] = field(default_factory=list)
     unknown_params: dict[str, ast.Span] = field(default_factory=dict)  # defaults that failed
     overrides: dict[str, str] = field(default_factory=dict)  # --set values not yet applied
+    calls: list[tuple[str, ast.Span]] = field(default_factory=list)
+    """The procedure calls whose bodies are being checked now, outermost first."""
+    returns: list[list[t.Type]] = field(default_factory=list)  # per body being checked
+    signatures: dict[tuple[Any, ...], t.Type] = field(default_factory=dict)
+    """A procedure's result for argument types and lock state already checked."""
+    reported: set[tuple[str, str, ast.Span]] = field(default_factory=set)
 
     def error(self, message: str, span: ast.Span) -> None:
-        self.diagnostics.append(Diagnostic("error", message, span))
+        self._diagnose("error", message, span)
 
     def warning(self, message: str, span: ast.Span) -> None:
-        self.diagnostics.append(Diagnostic("warning", message, span))
+        if not self.calls:  # a body checked for one call adds no warnings of its own
+            self._diagnose("warning", message, span)
+
+    def _diagnose(self, severity: Severity, message: str, span: ast.Span) -> None:
+        """One diagnostic per message and place: a body checked for several calls reports a
+        mistake once, naming the first call chain that shows it."""
+        key = (severity, message, span)
+        if key in self.reported:
+            return
+        self.reported.add(key)
+        if self.calls:
+            message += " (" + call_chain(self.calls) + ")"
+        self.diagnostics.append(Diagnostic(severity, message, span))
 
     # --- the walk over statements
     def run(self, overrides: Mapping[str, str]) -> str:
@@ -312,7 +349,42 @@ class _Checker:
         for p in procedure.params:
             env.symbols[p] = Symbol(t.UNKNOWN, frozenset([Definition(p, procedure.span, "loop")]),
                                     "var")
+        self.returns.append([])
         self.block(procedure.body, env)
+        self.returns.pop()
+
+    def call(self, procedure: ast.Procedure, args: list[t.Type], span: ast.Span,
+             env: Env) -> t.Type:
+        """Check `procedure`'s body for this call's argument types and lock state; its result.
+
+        Each distinct signature is checked once; a recursive call, or one deeper than
+        MAX_CHECKED_CALL_DEPTH, is taken as returning what cannot be known."""
+        locks = tuple(None if s is None else s[0] for s in (env.locks[a] for a in AXES))
+        key = (procedure.name, tuple(args), locks)
+        if key in self.signatures:
+            return self.signatures[key]
+        if (len(self.calls) >= MAX_CHECKED_CALL_DEPTH
+                or len(self.signatures) >= MAX_CHECKED_SIGNATURES):
+            return t.UNKNOWN
+        self.signatures[key] = t.UNKNOWN  # while its own body is checked (recursion)
+        inner = Env({n: s for n, s in env.symbols.items() if s.kind == "param"},
+                    dict(env.locks), procedure)
+        for name, ty in zip(procedure.params, args, strict=False):
+            inner.symbols[name] = Symbol(ty, frozenset([Definition(name, span, "loop")]), "var")
+        self.calls.append((procedure.name, span))
+        self.returns.append([])
+        try:
+            self.block(procedure.body, inner)
+        finally:
+            self.calls.pop()
+            returned = self.returns.pop()
+        result: t.Type = t.NOTHING
+        if returned:
+            result = returned[0]
+            for ty in returned[1:]:
+                result = t.join(result, ty)
+        self.signatures[key] = result
+        return result
 
     def block(self, statements: Iterable[ast.Stmt], env: Env) -> Env:
         for statement in statements:
@@ -337,15 +409,19 @@ class _Checker:
         if name in self.procedures or name in FUNCTION_NAMES:
             self.error(f"'{name}' is the name of a function", span)
             return
+        self.check_suffix(name, ty, span)
+        d = Definition(name, span, kind)
+        if not self.calls:  # a body checked for one call repeats the generic pass's names
+            self.definitions.append(d)
+        env.bind(name, Symbol(ty, frozenset([d]), "var"))
+
+    def check_suffix(self, name: str, ty: t.Type, span: ast.Span) -> None:
+        """A name ending in a unit (`_um`, `_deg`) holds values of that unit's dimension."""
         unit = suffix_unit(name)
-        dim = ty.dim if isinstance(ty, t.QuantityT | t.VectorT) else None
+        dim = _quantity_dim(ty)
         if unit is not None and dim is not None and lookup_unit(unit).dimension != dim:
             shown = "µm" if unit == "um" else unit
-            what = "a plain number" if dim.is_dimensionless else f"in {display_unit(dim)}"
-            self.error(f"'{name}' says {shown} but its value is {what}", span)
-        d = Definition(name, span, kind)
-        self.definitions.append(d)
-        env.bind(name, Symbol(ty, frozenset([d]), "var"))
+            self.error(f"'{name}' says {shown} but its value is {_in_unit(dim)}", span)
 
     def use(self, name: str, span: ast.Span, env: Env) -> t.Type:
         symbol = env.symbols.get(name)
@@ -412,6 +488,13 @@ class _Checker:
         return state
 
 
+def _quantity_dim(ty: t.Type) -> Dimension | None:
+    """The known dimension of a quantity, a vector, or the items of a list of them."""
+    while isinstance(ty, t.ListT):
+        ty = ty.item
+    return ty.dim if isinstance(ty, t.QuantityT | t.VectorT) else None
+
+
 def _join_locks(paths: list[LockState]) -> LockState:
     out: LockState = {}
     for axis in AXES:
@@ -446,8 +529,9 @@ def _check_include(c: _Checker, s: ast.Include, env: Env) -> None:
 def _check_return(c: _Checker, s: ast.Return, env: Env) -> None:
     if env.procedure is None:
         c.error("'return' belongs inside a procedure", s.span)
-    if s.value is not None:
-        c.type_of(s.value, env)
+    returned = t.NOTHING if s.value is None else c.type_of(s.value, env)
+    if c.returns:
+        c.returns[-1].append(returned)
 
 
 def _check_assign(c: _Checker, s: ast.Assign, env: Env) -> None:
@@ -470,6 +554,7 @@ def _check_append(c: _Checker, s: ast.Append, env: Env) -> None:
         c.error(f"cannot append {differ.second} to a list of {differ.first}", s.value.span)
     elif differ is not None:
         c.error(f"cannot append {differ.second} to a list holding {differ.first}", s.value.span)
+    c.check_suffix(s.name, item, s.value.span)
     env.bind(s.name, Symbol(t.join(current, t.ListT(item)), env.symbols[s.name].definitions,
                             "var"))
 
@@ -519,10 +604,6 @@ def _check_expr_stmt(c: _Checker, s: ast.ExprStmt, env: Env) -> None:
     c.type_of(s.value, env)
     if isinstance(s.value, ast.Call) and s.value.func in BUILTINS:
         c.warning(f"the value of {s.value.func}() is never used", s.span)
-    for call in calls_in(s.value):
-        procedure = c.procedures.get(call.func)
-        if procedure is not None:
-            env.locks.update(c.lock_effect(procedure.body, env.locks, frozenset({call.func})))
 
 
 def _loop(c: _Checker, body: tuple[ast.Stmt, ...], env: Env,
@@ -537,7 +618,7 @@ def _loop(c: _Checker, body: tuple[ast.Stmt, ...], env: Env,
         symbol = inner.symbols.get(name)
         for d in symbol.definitions if symbol else []:
             d.used = True  # read again by the next iteration
-    _join_into(env, [env.copy(), inner])
+    _join_into(c, env, [env.copy(), inner])
 
 
 def _check_repeat(c: _Checker, s: ast.Repeat, env: Env) -> None:
@@ -567,7 +648,7 @@ def _check_if(c: _Checker, s: ast.If, env: Env) -> None:
         c.expect(branch.condition, env, t.BoolT, "a condition")
         paths.append(c.nested_block(branch.body, env.copy()))
     paths.append(c.nested_block(s.orelse or (), env.copy()))
-    _join_into(env, paths)
+    _join_into(c, env, paths)
 
 
 def _check_report(c: _Checker, s: ast.Report, env: Env) -> None:
@@ -586,15 +667,24 @@ def _named_quantity(c: _Checker, name: str, span: ast.Span, env: Env) -> Dimensi
 
 def _check_bounds(c: _Checker, name: str, span: ast.Span, env: Env,
                   bounds: tuple[ast.Expr, ...]) -> None:
+    """The value and every limit (nominal, tolerance, guard) share one dimension."""
     dim = _named_quantity(c, name, span, env)
+    first = None if dim is None else (dim, f"'{name}' is")
     for bound in bounds:
         ty = c.type_of(bound, env)
-        if isinstance(ty, t.QuantityT) and dim is not None and ty.dim is not None:
-            if ty.dim != dim:
-                c.error(f"'{name}' is in {display_unit(dim)} but this limit is in "
-                        f"{display_unit(ty.dim)}", bound.span)
-        elif not isinstance(ty, t.QuantityT | t.Unknown):
+        if not isinstance(ty, t.QuantityT | t.Unknown):
             c.error(f"a limit must be a quantity, not {ty.describe()}", bound.span)
+        if not isinstance(ty, t.QuantityT) or ty.dim is None:
+            continue
+        if first is None:
+            first = (ty.dim, "the first limit is")
+        elif ty.dim != first[0]:
+            c.error(f"{first[1]} {_in_unit(first[0])} but this limit is {_in_unit(ty.dim)}",
+                    bound.span)
+
+
+def _in_unit(dim: Dimension) -> str:
+    return "a plain number" if dim.is_dimensionless else f"in {display_unit(dim)}"
 
 
 def _constant(c: _Checker, expr: ast.Expr) -> Quantity | None:
@@ -929,9 +1019,10 @@ def _call_type(c: _Checker, e: ast.Call, env: Env) -> t.Type:
     if len(args) != len(procedure.params):
         c.error(f"procedure '{e.func}' takes {_arity(len(procedure.params))}, not "
                 f"{len(args)}", e.span)
-    returns = any(isinstance(n, ast.Return) and n.value is not None
-                  for s in procedure.body for n in descendants(s))
-    return t.UNKNOWN if returns else t.NOTHING
+        return t.UNKNOWN
+    result = c.call(procedure, args, e.span, env)
+    env.locks.update(c.lock_effect(procedure.body, env.locks, frozenset({e.func})))
+    return result
 
 
 def _arity(low: int, high: int | None = -1) -> str:

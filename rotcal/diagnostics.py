@@ -6,6 +6,7 @@ Errors are values with spans until the edge of the program (the CLI), where they
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -13,6 +14,18 @@ from rotcal.ast import Span
 
 Severity = Literal["error", "warning"]
 _SHOWN_LINE_CHARS = 120  # a longer source line is shown as a window around the column
+
+
+def call_chain(calls: Sequence[tuple[str, Span]]) -> str:
+    """Where a procedure's line was reached: `in inner, called from a.mprog:5:9 in outer,
+    called from main.mprog:20:8`, for `calls` (procedure, call's span), outermost first."""
+    parts: list[str] = []
+    for i in range(len(calls) - 1, -1, -1):
+        name, span = calls[i]
+        caller = f" in {calls[i - 1][0]}" if i > 0 else ""
+        parts.append(f"in {name}, called from {span}{caller}" if not parts
+                     else f"called from {span}{caller}")
+    return ", ".join(parts)
 
 
 @dataclass(frozen=True)

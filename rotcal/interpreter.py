@@ -32,6 +32,8 @@ from rotcal.units import (
     DimensionError,
     Quantity,
     display_unit,
+    lookup_unit,
+    suffix_unit,
 )
 from rotcal.values import (
     EvalError,
@@ -252,16 +254,32 @@ class Interpreter:
         raise _Return(None if s.value is None else self.evaluate(s.value))
 
     def _assign(self, s: ast.Assign) -> None:
-        self._set(s.name, self.evaluate(s.value))
+        self._bind(s.name, self.evaluate(s.value), s.span)
+
+    def _bind(self, name: str, value: Value, span: ast.Span) -> None:
+        """Give `name` a value, refusing one whose unit contradicts the name's suffix
+        (`x_deg` holding a length): the checker's rule, where it could not know the type."""
+        unit = suffix_unit(name)
+        dims = {v.dim for v in _quantities_in(value)}
+        if unit is not None and dims and dims != {lookup_unit(unit).dimension}:
+            shown = "µm" if unit == "um" else unit
+            raise RunError(f"'{name}' says {shown} but its value is {kind_of(value)}", span)
+        self._set(name, value)
 
     def _append(self, s: ast.Append) -> None:
         current = sequence(self._lookup(ast.Name(id=s.name, span=s.span)), f"'{s.name}'")
-        self._set(s.name, (*current, self.evaluate(s.value)))
+        self._bind(s.name, (*current, self.evaluate(s.value)), s.span)
 
     def _length(self, expr: ast.Expr, what: str) -> float:
         q = self.evaluate.quantity(expr, what)
         if q.dim != LENGTH:
             raise RunError(f"{what} must be a length, not {q}", expr.span)
+        return float(q.value)
+
+    def _plain(self, expr: ast.Expr, what: str) -> float:
+        q = self.evaluate.quantity(expr, what)
+        if not q.dim.is_dimensionless:
+            raise RunError(f"{what} must be a plain number, not {q}", expr.span)
         return float(q.value)
 
     def move_axes(self, targets_mm: Mapping[str, float], span: ast.Span) -> None:
@@ -332,7 +350,7 @@ class Interpreter:
 
     def _for(self, s: ast.For) -> None:
         for item in sequence(self.evaluate(s.iterable), "what 'for' runs over"):
-            self._set(s.var, item)
+            self._bind(s.var, item, s.span)
             self._block(s.body)
 
     def _if(self, s: ast.If) -> None:
@@ -374,6 +392,9 @@ class Interpreter:
         tolerance = self.evaluate.quantity(s.tolerance, "a tolerance")
         if tolerance.value < 0:
             raise RunError(f"a tolerance cannot be negative ({tolerance})", s.tolerance.span)
+        if tolerance.dim != nominal.dim:
+            raise RunError(f"the nominal is {kind_of(nominal)} but the tolerance is "
+                           f"{kind_of(tolerance)}", s.tolerance.span)
         low = Quantity(nominal.value - tolerance.value, nominal.dim)
         high = Quantity(nominal.value + tolerance.value, nominal.dim)
         self._record_check(s, s.name, nominal, low, high)
@@ -441,7 +462,7 @@ class Interpreter:
             inputs[comp.name] = dim
             components.append(made)
         assert output is not None  # the checker refuses an empty budget
-        k = 2.0 if s.coverage is None else self.evaluate.quantity(s.coverage, "k").value
+        k = 2.0 if s.coverage is None else self._plain(s.coverage, "the coverage factor")
         combined = uncertainty.combine(components, k)
         mc = None
         if s.trials is not None:
@@ -636,6 +657,15 @@ class Interpreter:
                             residual_px=m.residual_px, points_used=m.points_used,
                             points_found=m.points_found, polarity=m.polarity)
         return Record("edge", fields)
+
+
+def _quantities_in(value: Value) -> list[Quantity | Vector]:
+    """The numbers with units a value holds: itself, or a list's items (nested lists too)."""
+    if isinstance(value, Quantity | Vector):
+        return [value]
+    if isinstance(value, tuple):
+        return [q for item in value for q in _quantities_in(item)]
+    return []
 
 
 def _full_scale(frame: Frame) -> float:

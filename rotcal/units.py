@@ -142,9 +142,13 @@ def add_dimension(left: Dimension, right: Dimension, op: str) -> Dimension:
     """The dimension of `left op right` for + and −, comparisons, min/max: both the same."""
     if left != right:
         raise DimensionError(
-            f"cannot {_VERBS.get(op, 'combine')} {display_unit(left)} and {display_unit(right)}"
+            f"cannot {_VERBS.get(op, 'combine')} {_named(left)} and {_named(right)}"
         )
     return left
+
+
+def _named(dim: Dimension) -> str:
+    return "a plain number" if dim.is_dimensionless else display_unit(dim)
 
 
 _VERBS = {"+": "add", "-": "subtract", "compare": "compare"}

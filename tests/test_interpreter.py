@@ -11,6 +11,7 @@ from hypothesis import settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
 
+from rotcal.store import SqliteStore
 from rotcal.vision import Region
 from tests.fakes import FakeMachine, FakeVision
 from tests.helpers import journal, result_json, run_text
@@ -203,13 +204,16 @@ def test_assert_aborts_with_its_message(tmp_path: Path) -> None:
 
 
 def test_runtime_unit_error_is_located(tmp_path: Path) -> None:
+    """A unit the checker cannot know (a stored calibration's field) is refused at run time."""
+    store = SqliteStore(tmp_path / "store.sqlite")
+    store.save("offsets", str(tmp_path), {"offset": {"value": 2.0, "unit": "deg"}}, {})
     outcome, _ = run_text(tmp_path, """\
 procedure f(a)
     return a + 1 mm
 end
-x = f(2 deg)
+x = f(calibration("offsets").offset)
 report x
-""")
+""", store=store)
     assert outcome.error is not None
     assert outcome.error["line"] == 2 and outcome.error["column"] == 12
     assert "cannot add deg and mm" in outcome.error["message"]
@@ -346,3 +350,29 @@ def test_later_defaults_follow_an_override(tmp_path: Path) -> None:
     outcome, _ = run_text(tmp_path, 'param W = 40 mm "width"\nparam span = W / 2 - 6.5 mm "s"\n'
                           "x = span\nreport x\n", overrides={"W": "30mm"})
     assert outcome.result["values"]["x"]["value"] == pytest.approx(8.5)
+
+
+@pytest.mark.parametrize(("line", "message"), [
+    ("check W within c.nominal ± c.angle", "the nominal is a quantity in mm but the tolerance "
+                                          "is a quantity in deg"),
+    ("check W within c.nominal ± c.plain", "the nominal is a quantity in mm but the tolerance "
+                                          "is a number"),
+    ("check W between c.nominal and c.angle", "'W' is a quantity in mm but a limit is a "
+                                             "quantity in deg"),
+    ("s = sin(c.plain)", "sin() takes an angle, not a number (3): write 3 deg"),
+    ("w_deg = c.nominal", "'w_deg' says deg but its value is a quantity in mm"),
+    ("b = c.nominal < c.angle", "cannot compare mm and deg"),
+])
+def test_units_never_guessed_at_run_time(tmp_path: Path, line: str, message: str) -> None:
+    """Where the checker cannot know a unit (a stored calibration's fields), the run aborts
+    (exit 3) rather than guess: a tolerance, a limit, an angle, a name's suffix."""
+    store = SqliteStore(tmp_path / "store.sqlite")
+    store.save("limits", str(tmp_path), {"nominal": {"value": 20.0, "unit": "mm"},
+                                         "angle": {"value": 5.0, "unit": "deg"},
+                                         "plain": {"value": 3.0, "unit": "1"}}, {})
+    outcome, _ = run_text(tmp_path, f'c = calibration("limits")\nW = 20.001 mm\n{line}\n'
+                                    "report W\n", store=store)
+    assert outcome.exit_code == 3 and outcome.error is not None
+    assert outcome.error["line"] == 3
+    assert message in outcome.error["message"]
+    assert result_json(tmp_path)["checks"] == []

@@ -1,0 +1,137 @@
+"""The checker through procedures: one injected mistake never lets a run pass.
+
+Random valid programs pass values through a chain of procedures (through an include, too),
+branch on a reading, and check the result. One unit or one field is then spoilt at a random
+place. Every spoilt program must be refused by the checker or abort at run time; none may
+complete with its checks passed. The unspoilt program is the control: it must check clean
+and pass, or the property would hold vacuously.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from hypothesis import given
+from hypothesis import strategies as st
+
+from rotcal.check import check
+from rotcal.interpreter import Interpreter
+from rotcal.loader import load_program
+from rotcal.record import RunRecord
+from rotcal.store import SqliteStore
+from tests.fakes import FakeMachine, FakeVision
+
+
+@dataclass(frozen=True)
+class Slot:
+    """A place in the program text: what stands there, and what may spoil it."""
+
+    kind: str
+    text: str
+
+
+_SPOILS = {
+    "length": lambda t: [t.replace(" mm", " deg"), t.replace(" mm", ""), t.replace(" mm", " px")],
+    "angle": lambda t: [t.replace(" deg", ""), t.replace(" deg", " mm")],
+    "field": lambda t: [t.replace(".offset", ".ofset"), t.replace(".offset", ".offsett"),
+                        t.replace(".offset", ".angle")],
+    "scale": lambda t: [t.replace("mm/px", "mm"), t.replace(" mm/px", "")],
+    "name": lambda t: [t.replace("_mm", "_deg"), t.replace("_mm", "_px")],
+}
+
+
+@dataclass(frozen=True)
+class Program:
+    """A program's files as templates: `{0}`, `{1}`, … stand for the slots."""
+
+    main: str
+    library: str
+    slots: tuple[Slot, ...]
+
+    def files(self, spoilt: int | None = None, spoil: int = 0) -> tuple[str, str]:
+        texts = [s.text for s in self.slots]
+        if spoilt is not None:
+            options = _SPOILS[self.slots[spoilt].kind](texts[spoilt])
+            texts[spoilt] = options[spoil % len(options)]
+        return self.main.format(*texts), self.library.format(*texts)
+
+
+@st.composite
+def programs(draw: st.DrawFn) -> Program:
+    slots: list[Slot] = []
+
+    def slot(kind: str, text: str) -> str:
+        slots.append(Slot(kind, text))
+        return "{" + str(len(slots) - 1) + "}"
+
+    def length() -> str:
+        return slot("length", f"{draw(st.integers(1, 9))} mm")
+
+    depth = draw(st.integers(1, 3))
+    in_library = draw(st.booleans())
+    from_store = draw(st.booleans())  # k unknown to the checker: only the run can tell
+    name = slot("name", "d_mm")
+    procedures = []
+    for i in range(depth):
+        body = [f"    {name} = a + {length()} * cos({slot('angle', '30 deg')})"]
+        if draw(st.booleans()):
+            body += ["    if reading X > 250 mm", f"        r = {length()}", "    else",
+                     f"        r = {length()}", "    end"]
+        else:
+            body.append(f"    r = {length()}")
+        if i + 1 < depth:
+            body.append(f"    return p{i + 1}({name}, e, k) + r")
+        else:
+            body.append(f"    return {name} + {slot('field', 'e.offset')} * k + r")
+        procedures.append("\n".join([f"procedure p{i}(a, e, k)", *body, "end", ""]))
+    library = "".join(procedures) if in_library else "# nothing\n"
+    k = 'calibration("pixel").k' if from_store else slot("scale", "0.00115 mm/px")
+    main = "\n".join([
+        'program "spoilt"',
+        'include "lib.mprog"',
+        *([] if in_library else procedures),
+        "capture",
+        "e = edge vertical",
+        f"k = {k}",
+        f"W = p0({length()}, e, k)",
+        f"check W within W + {slot('length', '0 mm')} ± {slot('length', '1 mm')}",
+        "report W",
+        "",
+    ])
+    return Program(main, library, tuple(slots))
+
+
+def _outcome(tmp: Path, main: str, library: str) -> str:
+    """'refused', 'aborted', 'failed' (a check failed) or 'passed'."""
+    (tmp / "lib.mprog").write_text(library, encoding="utf-8")
+    path = tmp / "spoilt.mprog"
+    path.write_text(main, encoding="utf-8")
+    loaded = load_program(path, path.name)
+    if loaded.unit is None or any(d.is_error for d in loaded.diagnostics):
+        return "refused"
+    checked = check(loaded.unit)
+    if checked.program is None:
+        return "refused"
+    store = SqliteStore(tmp / "store.sqlite")
+    if not store.has("pixel"):
+        store.save("pixel", str(tmp), {"k": {"value": 0.00115, "unit": "mm/px"}}, {})
+    machine = FakeMachine()
+    record = RunRecord(tmp / "run", {"program": checked.program.name})
+    outcome = Interpreter(checked.program, machine, record, FakeVision(machine=machine),
+                          store=store).run()
+    if outcome.status != "completed":
+        return "aborted"
+    return "failed" if outcome.checks_failed else "passed"
+
+
+@given(program=programs(), data=st.data())
+def test_one_spoilt_unit_or_field_never_passes(program: Program, data: st.DataObject) -> None:
+    with tempfile.TemporaryDirectory() as folder:
+        tmp = Path(folder)
+        assert _outcome(tmp, *program.files()) == "passed", program.files()
+        spoilt = data.draw(st.integers(0, len(program.slots) - 1), label="spoilt slot")
+        spoil = data.draw(st.integers(0, 2), label="spoil")
+        files = program.files(spoilt, spoil)
+        assert _outcome(tmp, *files) in ("refused", "aborted"), files
