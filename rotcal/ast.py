@@ -177,10 +177,20 @@ class ProgramHeader(Stmt):
     name: str
 
 
+class ParamRange(Node):
+    """The values a parameter admits: `within (0 mm, 200 mm)`; `[`/`]` include an end."""
+
+    low: Expr
+    high: Expr
+    low_included: bool = False
+    high_included: bool = False
+
+
 class Param(Stmt):
     name: str
     default: Expr
     description: str | None = None
+    range: ParamRange | None = None
 
 
 class Include(Stmt):

@@ -130,6 +130,34 @@ def constant_value(expr: ast.Expr, params: Mapping[str, Value]) -> Value:
     return Evaluator(lookup, _ConstantActions())(expr)
 
 
+@dataclass(frozen=True)
+class Admitted:
+    """A parameter's declared range; an end is included when `[` or `]` says so."""
+
+    low: Quantity
+    high: Quantity
+    low_included: bool
+    high_included: bool
+
+    def contains(self, value: Value) -> bool:
+        if not isinstance(value, Quantity) or value.dim != self.low.dim:
+            return False
+        above = value.value >= self.low.value if self.low_included else (
+            value.value > self.low.value)
+        below = value.value <= self.high.value if self.high_included else (
+            value.value < self.high.value)
+        return above and below
+
+    def __str__(self) -> str:
+        return (f"{'[' if self.low_included else '('}{self.low}, {self.high}"
+                f"{']' if self.high_included else ')'}")
+
+
+def _count(value: Value) -> int | None:
+    """A vector's number of components (a `--set` must match the default's)."""
+    return len(value.values) if isinstance(value, Vector) else None
+
+
 # ---------------------------------------------------------------- environments
 
 
@@ -303,10 +331,49 @@ class _Checker:
             self.error(exc.message, exc.span)
             self.unknown_params[s.name] = s.span
             return
+        admits = self._admitted(s, value)
+        if admits is not None and not admits.contains(value):
+            self.error(f"the default of '{s.name}', {value}, is outside its range {admits}",
+                       s.default.span)
         if s.name in self.overrides:
-            value = self._override(s.name, self.overrides.pop(s.name), value)
+            text = self.overrides.pop(s.name)
+            given = self._override(s.name, text, value)
+            if given is not None and admits is not None and not admits.contains(given):
+                self.error(f"--set {s.name}={text}: '{s.name}' admits {admits}, not {given}",
+                           ast.Span(file="--set", line=1, column=1))
+            elif given is not None:
+                value = given
         self.params[s.name] = value
         self.param_spans[s.name] = s.span
+
+    def _admitted(self, s: ast.Param, default: Value) -> Admitted | None:
+        """The range a parameter declares (`within (0 mm, 200 mm)`), its ends constants of
+        the default's dimension; None when it declares none, or one that cannot be used."""
+        if s.range is None:
+            return None
+        if not isinstance(default, Quantity):
+            self.error(f"a range bounds a number or quantity; '{s.name}' is "
+                       f"{_describe_value(default)}", s.range.span)
+            return None
+        ends = []
+        for end in (s.range.low, s.range.high):
+            try:
+                q = constant_value(end, self.params)
+            except (NotConstant, LocatedError):
+                self.error("a range's ends must be constants: numbers with units and earlier "
+                           "parameters", end.span)
+                return None
+            if not isinstance(q, Quantity) or q.dim != default.dim:
+                self.error(f"'{s.name}' is {_in_unit(default.dim)} but this end of its range "
+                           f"is {_describe_value(q)}", end.span)
+                return None
+            ends.append(q)
+        low, high = ends
+        if low.value > high.value:
+            self.error(f"the range's low end {low} is above its high end {high}",
+                       s.range.low.span)
+            return None
+        return Admitted(low, high, s.range.low_included, s.range.high_included)
 
     def _declare_procedure(self, s: ast.Procedure) -> None:
         if s.name in FUNCTION_NAMES:
@@ -322,8 +389,9 @@ class _Checker:
                 self.error(f"procedure '{s.name}' names its parameter '{p}' twice", s.span)
             seen.add(p)
 
-    def _override(self, name: str, text: str, default: Value) -> Value:
-        """A `--set` value in place of the default, if it is a constant of the same kind.
+    def _override(self, name: str, text: str, default: Value) -> Value | None:
+        """A `--set` value in place of the default, if it is a constant of the same shape
+        (kind, dimension, component count); None, with an error, if not.
 
         Applied as the parameter is declared, so later defaults (`span = W / 2 - 6.5 mm`)
         follow it."""
@@ -332,15 +400,19 @@ class _Checker:
             value = constant_value(parse_expression(text, f"--set {name}"), self.params)
         except RotcalSyntaxError as exc:
             self.error(f"--set {name}={text}: {exc.diagnostic.message}", span)
-            return default
+            return None
         except (NotConstant, LocatedError):
             self.error(f"--set {name}={text}: the value must be a constant, e.g. 20.0012mm",
                        span)
-            return default
+            return None
         if value_type(value) != value_type(default):
             self.error(f"--set {name}={text}: the parameter is {_describe_value(default)}, "
                        f"the value is {_describe_value(value)}", span)
-            return default
+            return None
+        if _count(value) != _count(default):
+            self.error(f"--set {name}={text}: the parameter has {_count(default)} "
+                       f"components, the value {_count(value)}", span)
+            return None
         return value
 
     def _procedure_body(self, procedure: ast.Procedure, outer: Env) -> None:

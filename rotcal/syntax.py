@@ -599,7 +599,19 @@ class _ToAst(Transformer[Token, Any]):
     def param_decl(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
         description = None if c[2] is None else _unquote(c[2])
-        return _new(ast.Param, name=_text(c[0]), default=c[1], description=description, span=span)
+        return _new(ast.Param, name=_text(c[0]), default=c[1], description=description,
+                    range=c[3], span=span)
+
+    def param_range(self, children: list[Any]) -> ast.ParamRange:
+        span, c = _split(children)
+        return _new(ast.ParamRange, low_included=c[0], low=c[1], high=c[2], high_included=c[3],
+                    span=span)
+
+    def range_low(self, children: list[Any]) -> bool:
+        return _text(children[0]) == "["
+
+    def range_high(self, children: list[Any]) -> bool:
+        return _text(children[0]) == "]"
 
     def include(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)

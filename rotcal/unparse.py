@@ -156,7 +156,14 @@ def _value(e: ast.Expr) -> str:
 
 def _param(s: ast.Param, d: int) -> list[str]:
     text = f"param {s.name} = {_expr(s.default)}"
-    return _line(d, text if s.description is None else f"{text} {_string(s.description)}")
+    if s.description is not None:
+        text += f" {_string(s.description)}"
+    if s.range is not None:
+        r = s.range
+        text += (f" within {'[' if r.low_included else '('}{_at(r.low, _SUM)}, "
+                 f"{_at(r.high, _SUM)}"
+                 f"{']' if r.high_included else ')'}")
+    return _line(d, text)
 
 
 def _if(s: ast.If, d: int) -> list[str]:

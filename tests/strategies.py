@@ -123,8 +123,11 @@ statements = st.recursive(simple_statements, _blocks, max_leaves=8)
 top_level = st.one_of(
     statements,
     st.builds(lambda n: ast.ProgramHeader(name=n), strings),
-    st.builds(lambda n, d, s: ast.Param(name=n, default=d, description=s), names, expressions,
-              st.none() | strings),
+    st.builds(lambda n, d, s, r: ast.Param(name=n, default=d, description=s, range=r), names,
+              expressions, st.none() | strings, st.none() | st.builds(
+                  lambda lo, hi, a, b: ast.ParamRange(low=lo, high=hi, low_included=a,
+                                                      high_included=b),
+                  expressions, expressions, st.booleans(), st.booleans())),
     st.builds(lambda p: ast.Include(path=p), strings),
     st.builds(lambda n, ps, b: ast.Procedure(name=n, params=tuple(ps), body=tuple(b)), names,
               st.lists(names, max_size=3), st.lists(statements, max_size=3)),

@@ -86,6 +86,24 @@ def test_set_of_the_wrong_dimension_is_an_error(tmp_path: Path,
         capsys.readouterr().err)
 
 
+@pytest.mark.parametrize(("value", "message"), [
+    ("guess=(204.8mm, 278.5mm)", "the parameter has 3 components, the value 2"),
+    ("L=-5mm", "'L' admits (0 mm, 200 mm), not -5 mm"),
+    ("L=0mm", "'L' admits (0 mm, 200 mm), not 0 mm"),
+    ("L=1e-400mm", "'L' admits (0 mm, 200 mm), not 0 mm"),  # an underflow to 0
+])
+def test_set_of_the_wrong_shape_or_out_of_range_is_refused_before_motion(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], value: str, message: str) -> None:
+    """Issue 17 item 6: these once passed the checker, and the table turned before the run
+    aborted (or ended in "focus curve is flat")."""
+    out = tmp_path / "out"
+    code = main(["run", str(ROOT / "programs" / "calibrate_axis.mprog"), "--set", value,
+                 "--decimation", "8", "--out", str(out), "--quiet"])
+    assert code == 1
+    assert not out.exists()
+    assert message in capsys.readouterr().err
+
+
 def test_machine_error_aborts_with_exit_3_and_partial_record(tmp_path: Path) -> None:
     code, out = _run(tmp_path, PROGRAM + "far = reading X + 400 mm\nmove X to far\n")
     assert code == 3
