@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 from rotcal import fits
 from rotcal import types as t
-from rotcal.geometry import machine_to_table
+from rotcal.geometry import Vec, machine_to_table, table_to_machine
 from rotcal.units import (
     ANGLE,
     DIMENSIONLESS,
@@ -279,36 +279,49 @@ def _region(args: Sequence[Value]) -> Value:
     return Region(u0, v0, u1, v1)
 
 
-def _to_table_rule(args: Sequence[t.Type]) -> t.Type:
-    point, calibration, angle = args
-    if not isinstance(point, t.VectorT | t.Unknown) or (
-            isinstance(point, t.VectorT) and point.dim not in (None, LENGTH)):
-        raise SignatureError(f"to_table() takes a point in mm, not {point.describe()}")
-    if not isinstance(calibration, t.RecordT | t.Unknown) or (
-            isinstance(calibration, t.RecordT) and calibration.kind != "calibration"):
-        raise SignatureError("to_table(point, axis, angle): axis is a calibration, e.g. "
-                             "calibration()")
-    if isinstance(angle, t.QuantityT) and angle.dim not in (None, ANGLE):
-        raise SignatureError("to_table(point, axis, angle): angle is an angle")
-    return t.VectorT(LENGTH)
+def _table_frame_rule(name: str) -> TypeRule:
+    """The type rule of to_table and from_table: a point in mm, an axis calibration and a
+    table angle give a point in mm."""
+    def rule(args: Sequence[t.Type]) -> t.Type:
+        point, calibration, angle = args
+        if not isinstance(point, t.VectorT | t.Unknown) or (
+                isinstance(point, t.VectorT) and point.dim not in (None, LENGTH)):
+            raise SignatureError(f"{name}() takes a point in mm, not {point.describe()}")
+        if not isinstance(calibration, t.RecordT | t.Unknown) or (
+                isinstance(calibration, t.RecordT) and calibration.kind != "calibration"):
+            raise SignatureError(f"{name}(point, axis, angle): axis is a calibration, e.g. "
+                                 "calibration()")
+        if isinstance(angle, t.QuantityT) and angle.dim not in (None, ANGLE):
+            raise SignatureError(f"{name}(point, axis, angle): angle is an angle")
+        return t.VectorT(LENGTH)
+
+    return rule
 
 
-def _to_table(args: Sequence[Value]) -> Value:
-    point, calibration, angle = args
-    if not isinstance(point, Vector) or point.dim != LENGTH:
-        raise EvalError(f"to_table() takes a point in mm, not {kind_of(point)}")
-    if not isinstance(calibration, Record) or calibration.kind != "calibration":
-        raise EvalError("to_table(point, axis, angle): axis is a calibration")
-    origin, direction = calibration.fields.get("origin"), calibration.fields.get("direction")
-    if origin is None or direction is None:
-        raise EvalError("to_table(point, axis, angle): this calibration has no axis (no "
-                        "origin and direction)")
-    assert isinstance(origin, Vector) and isinstance(direction, Vector)
-    a = quantity(angle, "the table angle")
-    if a.dim != ANGLE:
-        raise EvalError(f"the table angle must be an angle, not {a}")
-    return Vector(machine_to_table(point.values, origin.values, direction.values, a.value),
-                  LENGTH)
+FrameChange = Callable[[Sequence[float], Sequence[float], Sequence[float], float], Vec]
+
+
+def _table_frame(name: str, change: FrameChange) -> Evaluate:
+    """to_table (machine → table frame) or from_table (table → machine frame) about the
+    calibrated axis: its origin and direction."""
+    def evaluate(args: Sequence[Value]) -> Value:
+        point, calibration, angle = args
+        if not isinstance(point, Vector) or point.dim != LENGTH:
+            raise EvalError(f"{name}() takes a point in mm, not {kind_of(point)}")
+        if not isinstance(calibration, Record) or calibration.kind != "calibration":
+            raise EvalError(f"{name}(point, axis, angle): axis is a calibration")
+        origin = calibration.fields.get("origin")
+        direction = calibration.fields.get("direction")
+        if origin is None or direction is None:
+            raise EvalError(f"{name}(point, axis, angle): this calibration has no axis (no "
+                            "origin and direction)")
+        assert isinstance(origin, Vector) and isinstance(direction, Vector)
+        a = quantity(angle, "the table angle")
+        if a.dim != ANGLE:
+            raise EvalError(f"the table angle must be an angle, not {a}")
+        return Vector(change(point.values, origin.values, direction.values, a.value), LENGTH)
+
+    return evaluate
 
 
 def _fit_list_item(ty: t.Type, what: str) -> t.Type:
@@ -497,10 +510,13 @@ BUILTINS: dict[str, Builtin] = _register(
     Builtin("round", 1, 2, "round(x) or round(x, step)", _round_rule, _round),
     Builtin("norm", 1, 1, "norm(vector)", _norm_rule, _norm),
     Builtin("region", 4, 4, "region(u0, v0, u1, v1)", _region_rule, _region),
-    Builtin("to_table", 3, 3, "to_table(point, axis, angle)", _to_table_rule, _to_table),
+    Builtin("to_table", 3, 3, "to_table(point, axis, angle)", _table_frame_rule("to_table"),
+            _table_frame("to_table", machine_to_table)),
     Builtin("fit_line", 2, 2, "fit_line(xs, ys)", _fit_line_rule, _fit_line),
     Builtin("fit_circle", 1, 1, "fit_circle(points)", _points_rule("fit_circle", t.CIRCLE_FIT),
             _fit_circle),
     Builtin("fit_axis", 1, 2, "fit_axis(points) or fit_axis(points, z)",
             _points_rule("fit_axis", t.AXIS_FIT), _fit_axis),
+    Builtin("from_table", 3, 3, "from_table(point, axis, angle)",
+            _table_frame_rule("from_table"), _table_frame("from_table", table_to_machine)),
 )

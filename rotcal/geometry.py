@@ -34,3 +34,11 @@ def machine_to_table(p: Sequence[float], origin: Sequence[float], direction: Seq
     the point turned back by the table angle, relative to the axis origin O_R."""
     q = rotate_about_axis(p, origin, direction, -table_angle_rad)
     return (q[0] - origin[0], q[1] - origin[1], q[2] - origin[2])
+
+
+def table_to_machine(q: Sequence[float], origin: Sequence[float], direction: Sequence[float],
+                     table_angle_rad: float) -> Vec:
+    """The inverse of `machine_to_table`: a point of the table's frame (relative to O_R)
+    where it lies in the machine frame when the table stands at `table_angle_rad`."""
+    p = (origin[0] + q[0], origin[1] + q[1], origin[2] + q[2])
+    return rotate_about_axis(p, origin, direction, table_angle_rad)

@@ -1,16 +1,20 @@
 """Reads a program file and the files it includes into one `ProgramUnit`.
 
 An `include "lib/x.mprog"` is resolved relative to the including file and must stay inside
-the root program's folder tree. A missing, unreadable, outside or cyclic include is a
-diagnostic at the include statement; a syntax error in an included file is reported in
-that file.
+its tree: the root program's folder, or, for a file of the standard library, the library.
+`include "rotcal:lib/x.mprog"` names a file of the standard library (the shipped
+`programs/lib/`, installed with the package as `rotcal/lib/`), from any program anywhere.
+A missing, unreadable, absolute, outside or cyclic include is a diagnostic at the include
+statement; a syntax error in an included file is reported in that file, a library file
+under its library name (`rotcal:lib/edges.mprog:6:13: error: ...`).
 """
 
 from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
+from importlib import resources
+from pathlib import Path, PurePosixPath
 from typing import NoReturn
 
 from rotcal import ast
@@ -18,6 +22,43 @@ from rotcal.diagnostics import Diagnostic, RotcalSyntaxError
 from rotcal.syntax import parse
 
 MAX_FILE_BYTES = 64 * 1024 * 1024
+LIBRARY_PREFIX = "rotcal:"
+LIBRARY_FOLDER = "lib"
+LIBRARY_NAME = f"{LIBRARY_PREFIX}{LIBRARY_FOLDER}/"  # how a library file is named: + its path
+
+
+def library_folder() -> Path:
+    """The standard library's folder: `rotcal/lib` in the installed package (in the source
+    tree a link to programs/lib)."""
+    return Path(str(resources.files("rotcal").joinpath(LIBRARY_FOLDER))).resolve()
+
+
+@dataclass(frozen=True)
+class _Tree:
+    """The folder a file's relative includes must stay in, and how its files are named."""
+
+    folder: Path  # resolved
+    library: bool
+
+    def display(self, target: Path, including_display: str, written: str) -> str:
+        """A library file by its library name; a program's file as the including file's
+        name joined with the include's path (as the user wrote them)."""
+        if self.library:
+            return LIBRARY_NAME + target.relative_to(self.folder).as_posix()
+        return os.path.normpath(os.path.join(os.path.dirname(including_display), written))
+
+    def outside(self, written: str) -> str:
+        if self.library:
+            return (f"'{written}' is outside the standard library; its files are named "
+                    f"{LIBRARY_NAME}NAME.mprog, and an include must stay among them")
+        return f"'{written}' is outside the program's folder; an include must stay inside it"
+
+
+@dataclass(frozen=True)
+class _Target:
+    path: Path  # resolved
+    display: str
+    tree: _Tree
 
 
 @dataclass
@@ -69,8 +110,8 @@ def load_program(path: Path, display: str | None = None) -> LoadResult:
     if root is None:
         return LoadResult(None, diagnostics, sources)
     unit = ProgramUnit(root=root, root_path=path, sources=sources)
-    root_dir = path.resolve().parent
-    _resolve(unit, root, path.resolve(), display, root_dir, [path.resolve()], diagnostics)
+    tree = _Tree(path.resolve().parent, library=False)
+    _resolve(unit, root, path.resolve(), display, tree, [path.resolve()], diagnostics)
     return LoadResult(unit, diagnostics, sources)
 
 
@@ -87,33 +128,62 @@ def _parse_file(path: Path, display: str, sources: dict[str, str],
 
 
 def _resolve(unit: ProgramUnit, program: ast.Program, path: Path, display: str,
-             root_dir: Path, chain: list[Path], diagnostics: list[Diagnostic]) -> None:
+             tree: _Tree, chain: list[Path], diagnostics: list[Diagnostic]) -> None:
     for statement in _top_level_includes(program):
-        target = (path.parent / statement.path).resolve()
-        target_display = os.path.normpath(os.path.join(os.path.dirname(display),
-                                                       statement.path))
-        problem = _include_problem(statement, target, root_dir, chain)
-        if problem:
-            diagnostics.append(Diagnostic("error", problem, statement.span))
+        try:
+            target = _target(statement.path, path, display, tree, chain)
+        except _Refused as refused:
+            diagnostics.append(Diagnostic("error", str(refused), statement.span))
             continue
-        included = _parse_file(target, target_display, unit.sources, diagnostics)
+        included = _parse_file(target.path, target.display, unit.sources, diagnostics)
         if included is None:
             continue
         unit.included[(display, statement.path)] = included
-        _resolve(unit, included, target, target_display, root_dir, [*chain, target],
-                 diagnostics)
+        _resolve(unit, included, target.path, target.display, target.tree,
+                 [*chain, target.path], diagnostics)
 
 
-def _include_problem(statement: ast.Include, target: Path, root_dir: Path,
-                     chain: list[Path]) -> str | None:
-    if not target.is_relative_to(root_dir):
-        return f"'{statement.path}' is outside the program's folder; an include must stay inside it"
-    if target in chain:
-        cycle = " → ".join(p.name for p in [*chain[chain.index(target):], target])
-        return f"'{statement.path}' is included in a cycle: {cycle}"
-    if not target.is_file():
-        return f"cannot include '{statement.path}': no such file"
-    return None
+class _Refused(Exception):
+    """An include that may not be read; the message says why."""
+
+
+def _target(written: str, path: Path, display: str, tree: _Tree, chain: list[Path]) -> _Target:
+    """The file `include "written"` in `path` reads: inside its tree, not in a cycle, a file."""
+    target = _locate(written, path, display, tree)
+    if target.path in chain:
+        cycle = " → ".join(p.name for p in [*chain[chain.index(target.path):], target.path])
+        raise _Refused(f"'{written}' is included in a cycle: {cycle}")
+    if not target.path.is_file():
+        where = (f" in the standard library (it holds {_library_listing(target.tree)})"
+                 if target.tree.library else "")
+        raise _Refused(f"cannot include '{written}': no such file{where}")
+    return target
+
+
+def _locate(written: str, path: Path, display: str, tree: _Tree) -> _Target:
+    if written.startswith(LIBRARY_PREFIX):
+        library = _Tree(library_folder(), library=True)
+        inside = PurePosixPath(written.removeprefix(LIBRARY_PREFIX))
+        if inside.is_absolute() or inside.parts[:1] != (LIBRARY_FOLDER,):
+            raise _Refused(library.outside(written))
+        return _within(library.folder / Path(*inside.parts[1:]), library, display, written)
+    if Path(written).is_absolute():
+        raise _Refused(f"'{written}' is an absolute path; an include names a file relative "
+                       f"to the including file, or a library file as {LIBRARY_NAME}NAME.mprog")
+    return _within(path.parent / written, tree, display, written)
+
+
+def _within(candidate: Path, tree: _Tree, display: str, written: str) -> _Target:
+    """`candidate` with every link followed, if that stays inside `tree`."""
+    target = candidate.resolve()
+    if not target.is_relative_to(tree.folder):
+        raise _Refused(tree.outside(written))
+    return _Target(target, tree.display(target, display, written), tree)
+
+
+def _library_listing(tree: _Tree) -> str:
+    names = sorted(p.relative_to(tree.folder).as_posix() for p in tree.folder.rglob("*.mprog"))
+    return ", ".join(names) if names else "no files"
 
 
 def _top_level_includes(program: ast.Program) -> list[ast.Include]:

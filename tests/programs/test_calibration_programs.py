@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 from pathlib import Path
 from typing import Any
 
@@ -66,10 +65,8 @@ def test_programs_measure_with_the_stored_pixel_size(tmp_path: Path) -> None:
     """lib/pixel.mprog: the camera's nominal k until a pixel-size calibration is stored,
     then the nominal times its ratio; at full resolution too, though it was measured 4×
     decimated (the ratio belongs to the camera, not to the binning)."""
-    (tmp_path / "lib").mkdir()
-    shutil.copy(PROGRAMS / "lib" / "pixel.mprog", tmp_path / "lib" / "pixel.mprog")
     program = tmp_path / "uses_k.mprog"
-    program.write_text('program "uses_k"\ninclude "lib/pixel.mprog"\nk = pixel_size()\n'
+    program.write_text('program "uses_k"\ninclude "rotcal:lib/pixel.mprog"\nk = pixel_size()\n'
                        "report k\n", encoding="utf-8")
     scene = PROGRAMS / "scenes" / "calibrate_pixel_size.toml"
 

@@ -10,7 +10,6 @@ in X. On a 2× decimated sensor; the truth is the scene this test writes.
 from __future__ import annotations
 
 import json
-import shutil
 from pathlib import Path
 from typing import Any
 
@@ -21,15 +20,14 @@ from rotcal.drivers.virtual.machine import VirtualMachine, reveal_truth
 from rotcal.drivers.virtual.scene import load_scene
 from tests.programs.scene_draw import BACKLIT, GUESS_MM, PIN_PLACE_MM, pin_toml, scene_toml
 
-LIB = Path(__file__).resolve().parents[2] / "programs" / "lib"
 DECIMATION = 2
 LOW_MM = 3.0  # the height measured, above the table top
 FIND = f"""\
 program "find_pin"
 param expected = ({GUESS_MM[0] + PIN_PLACE_MM[0]} mm, {GUESS_MM[1] + PIN_PLACE_MM[1]} mm, \\
                   {GUESS_MM[2] + LOW_MM} mm)
-include "lib/pins.mprog"
-include "lib/pixel.mprog"
+include "rotcal:lib/pins.mprog"
+include "rotcal:lib/pixel.mprog"
 centre = pin_find(expected, 2.5 mm, 3.5 mm, 1.5 mm, pixel_size(), 0.2, 1024 px, 768 px)
 x = centre.x
 y = centre.y
@@ -43,7 +41,6 @@ def _find(tmp: Path, origin_off_mm: tuple[float, float], place_off_mm: tuple[flo
     """Run FIND with the true origin and the pin's placement off by these (X, Y) amounts,
     and `also` (more objects) in the scene: the run record, its journal, and what the
     scales read at the pin's true centre."""
-    shutil.copytree(LIB, tmp / "lib")
     (tmp / "find.mprog").write_text(FIND, encoding="utf-8")
     origin = (GUESS_MM[0] + origin_off_mm[0], GUESS_MM[1] + origin_off_mm[1], GUESS_MM[2])
     place = (PIN_PLACE_MM[0] + place_off_mm[0], PIN_PLACE_MM[1] + place_off_mm[1])
