@@ -11,7 +11,9 @@ The verification runs on the calibration's machine: its scene takes the calibrat
 seed as its machine seed (the same scales, pixel size and roll) and a seed of its own for the
 run's noise. The section also gives, from the truth, the CMM's own X-scale error between
 where the calibration focused (the block's faces) and where the verification focused (the
-gauge's), which no axis calibration can remove, and each length with that error taken out.
+gauge's), which no axis calibration can remove, and each length with that error taken out;
+and it counts the lengths that meet each of the program's criteria (within the CMM's MPE_E,
+|E|/U ≤ 1) beside the raw ±2 µm. Each scene's lengths and U are kept in RAW_FILE.
 """
 
 from __future__ import annotations
@@ -35,7 +37,9 @@ from tests.programs.scene_draw import (
     CALIBRATE,
     CALIBRATE_PAPER,
     GAUGE_NOMINAL_MM,
+    UM_PER_MM,
     BlockScene,
+    GaugeCriteria,
     Run,
     calibrate,
     draw_block_scene,
@@ -46,7 +50,9 @@ N_SCENES = 50
 VERIFY_SCENES = 50
 DRAW_SEED = 20261213
 WORKERS = 2
-UM_PER_MM = 1000.0
+LENGTHS_PER_SCENE = 10  # verify_gauge_block.mprog's default `repeats`
+WITHIN_UM = 2.0  # the raw figure: every length within ±2 µm
+RAW_FILE = Path(__file__).resolve().parent / "bench_calibration_raw.json"  # per scene
 
 
 @dataclass(frozen=True)
@@ -67,6 +73,7 @@ class SceneResult:
     ours: Outcome
     paper: Outcome
     lengths_mm: tuple[float, ...]  # empty unless this scene was verified
+    expanded_um: float  # the verification's U (k = 2) of one length, from its budget
     verify_failure: str
     x_scale_um: float  # e(X1) + e(X2) − e(XA) − e(XB): the CMM's X-scale error, block to gauge
 
@@ -118,17 +125,20 @@ def _one(index: int) -> SceneResult:
         ours_run = calibrate(CALIBRATE, scene, work)
         ours = _outcome(ours_run, scene)
         lengths: tuple[float, ...] = ()
+        expanded_um = math.nan
         verify_failure = ""
         x_scale_um = math.nan
         if index < VERIFY_SCENES and ours.error_um is not None:
             check = verify(scene, work, seed=5000 + index)
-            lengths = tuple(float(v) for v in check.result["values"].get("lengths", {})
-                            .get("value", []))
+            values = check.result["values"]
+            lengths = tuple(float(v) for v in values.get("lengths", {}).get("value", []))
+            expanded_um = float(values.get("U_um", {}).get("value", math.nan))
             if check.exit_code != 0:
                 verify_failure = f"exit {check.exit_code}: {check.result.get('error')}"
             x_scale_um = _own_x_scale_um(work, scene)
         paper = _outcome(calibrate(CALIBRATE_PAPER, scene, work), scene)
-    return SceneResult(index, scene, ours, paper, lengths, verify_failure, x_scale_um)
+    return SceneResult(index, scene, ours, paper, lengths, expanded_um, verify_failure,
+                       x_scale_um)
 
 
 def _mean(xs: Sequence[float]) -> float:
@@ -182,26 +192,84 @@ def _origin_section(results: list[SceneResult]) -> Section:
     return section
 
 
+@dataclass(frozen=True)
+class VerdictCount:
+    """How many lengths meet each criterion of the verification's verdict."""
+
+    lengths: int
+    within_raw: int  # within ±WITHIN_UM
+    within_mpe: int  # within the CMM's MPE_E at the gauge's length
+    within_u: int  # |E|/U ≤ 1
+    both: int  # the program's verdict: both of the last two
+
+
+def count_verdicts(criteria: GaugeCriteria,
+                   scenes: Sequence[tuple[Sequence[float], float]]) -> VerdictCount:
+    """Each scene given as its lengths' errors E (µm) and its U (µm, k = 2)."""
+    verdicts = [(abs(e) <= WITHIN_UM, *criteria.verdict(e, expanded_um))
+                for errors_um, expanded_um in scenes for e in errors_um]
+    return VerdictCount(len(verdicts), sum(raw for raw, _, _ in verdicts),
+                        sum(mpe for _, mpe, _ in verdicts), sum(u for _, _, u in verdicts),
+                        sum(mpe and u for _, mpe, u in verdicts))
+
+
+VERDICT_AFTER = f"scenes with all {LENGTHS_PER_SCENE} lengths within ±{WITHIN_UM:g} µm"
+"""The row the verdict's rows follow."""
+
+
+def verdict_rows(criteria: GaugeCriteria, count: VerdictCount) -> list[Row]:
+    every = f"all {count.lengths}"
+
+    def row(metric: str, n: int, note: str = "") -> Row:
+        return Row(metric, float(n), "lengths", target=every, met=n == count.lengths,
+                   note=note)
+
+    return [
+        row(f"lengths within ±{WITHIN_UM:g} µm", count.within_raw, "the raw figure"),
+        row(f"lengths within the CMM's MPE_E, ({criteria.mpe_a_um:g} + "
+            f"{criteria.mpe_b_um:g}·L/1000) µm: {criteria.mpe_e_um:.3g} µm at "
+            f"{criteria.nominal_mm:g} mm", count.within_mpe,
+            "the program's first criterion (ISO 10360-2 style)"),
+        row("lengths with En = E/U within ±1, U (k = 2) from the program's budget",
+            count.within_u, "the program's second criterion (normalized error)"),
+        row("lengths passing both criteria (the program's verdict)", count.both),
+    ]
+
+
+def _errors_um(r: SceneResult) -> list[float]:
+    return [UM_PER_MM * (x - GAUGE_NOMINAL_MM) for x in r.lengths_mm]
+
+
+def listed(errors_um: Sequence[float], stdev_um: float) -> bool:
+    """Whether a scene's lengths are listed in the notes: one beyond ±WITHIN_UM, or a stdev
+    of 1 µm or more. (So an unlisted scene's lengths are all within ±WITHIN_UM.)"""
+    return any(abs(e) > WITHIN_UM for e in errors_um) or stdev_um >= 1.0
+
+
 def _verify_section(results: list[SceneResult]) -> Section:
     verified = [r for r in results if r.lengths_mm]
     section = Section(f"Verification: verify_gauge_block.mprog after calibrate_axis.mprog "
-                      f"({len(verified)} scenes × 10 lengths, full resolution)")
-    errors_um = [UM_PER_MM * (x - GAUGE_NOMINAL_MM) for r in verified for x in r.lengths_mm]
+                      f"({len(verified)} scenes × {LENGTHS_PER_SCENE} lengths, full "
+                      "resolution)")
+    errors_um = [e for r in verified for e in _errors_um(r)]
     stdevs_um = [UM_PER_MM * float(np.std(r.lengths_mm, ddof=1)) for r in verified]
     worst = max_abs(errors_um)
-    section.rows.append(Row("length error, max |·|", worst, "µm", 10.0, "within ±2 µm",
-                            worst <= 2.0, note="baseline: the paper's Table 1 (±10 µm)"))
+    section.rows.append(Row("length error, max |·|", worst, "µm", 10.0,
+                            f"within ±{WITHIN_UM:g} µm", worst <= WITHIN_UM,
+                            note="baseline: the paper's Table 1 (±10 µm)"))
     section.rows.append(Row("length error, mean", _mean(errors_um), "µm", 1.6,
                             note="baseline: the paper's 80.0016 mm"))
     worst_stdev = max(stdevs_um, default=math.nan)
     section.rows.append(Row("stdev of 10 lengths (n − 1), worst scene", worst_stdev, "µm",
                             6.72, "< 1 µm", worst_stdev < 1.0,
                             note="baseline: the paper's Table 1, n − 1"))
-    within = sum(1 for r in verified
-                 if all(abs(UM_PER_MM * (x - GAUGE_NOMINAL_MM)) <= 2.0 for x in r.lengths_mm))
+    within = sum(1 for r in verified if all(abs(e) <= WITHIN_UM for e in _errors_um(r)))
     section.rows.append(Row("length error, RMS", rms(errors_um), "µm"))
-    section.rows.append(Row("scenes with all 10 lengths within ±2 µm", float(within), "scenes",
+    section.rows.append(Row(VERDICT_AFTER, float(within), "scenes",
                             target=f"all {len(verified)}", met=within == len(verified)))
+    criteria = GaugeCriteria.of_program()
+    section.rows += verdict_rows(criteria, count_verdicts(
+        criteria, [(_errors_um(r), r.expanded_um) for r in verified]))
     # a scene's mean error against twice its calibration's X0 error (length = 2·X0 − XA − XB)
     section.rows.append(Row("scene mean error less 2·(X0 error), RMS", rms([
         UM_PER_MM * (_mean(r.lengths_mm) - GAUGE_NOMINAL_MM) - 2.0 * r.ours.error_um[0]
@@ -219,16 +287,15 @@ def _verify_section(results: list[SceneResult]) -> Section:
                             max_abs(rest), "µm", note="what the calibration and the faces' "
                             "measurement leave"))
     section.rows.append(Row("length error less the CMM's own X scale, RMS", rms(rest), "µm"))
-    section.notes.append("lengths listed for the scenes with a length outside ±2 µm or a "
-                         "stdev over 1 µm:")
+    section.notes.append(f"lengths listed for the scenes with a length outside "
+                         f"±{WITHIN_UM:g} µm or a stdev over 1 µm:")
     for r in verified:
-        if all(abs(UM_PER_MM * (x - GAUGE_NOMINAL_MM)) <= 2.0 for x in r.lengths_mm) and \
-                UM_PER_MM * float(np.std(r.lengths_mm, ddof=1)) < 1.0:
+        if not listed(_errors_um(r), UM_PER_MM * float(np.std(r.lengths_mm, ddof=1))):
             continue
         section.notes.append(f"{_describe(r)}: lengths − 80 mm (µm) "
-                             + ", ".join(f"{UM_PER_MM * (x - GAUGE_NOMINAL_MM):+.2f}"
-                                         for x in r.lengths_mm)
-                             + f"; the CMM's X scale {r.x_scale_um:+.2f} µm"
+                             + ", ".join(f"{e:+.2f}" for e in _errors_um(r))
+                             + f"; the CMM's X scale {r.x_scale_um:+.2f} µm; U "
+                             f"{r.expanded_um:.2f} µm"
                              + (f"; {r.verify_failure}" if r.verify_failure else ""))
     for r in results[:VERIFY_SCENES]:
         if not r.lengths_mm:
@@ -240,6 +307,6 @@ def _verify_section(results: list[SceneResult]) -> Section:
 def run() -> list[Section]:
     with Pool(WORKERS) as pool:
         results = sorted(pool.map(_one, range(N_SCENES), chunksize=1), key=lambda r: r.index)
-    raw = Path(tempfile.gettempdir()) / "bench_calibration_raw.json"
-    raw.write_text(json.dumps([asdict(r) for r in results], indent=1), encoding="utf-8")
+    RAW_FILE.write_text(json.dumps([asdict(r) for r in results], indent=1) + "\n",
+                        encoding="utf-8")
     return [_origin_section(results), _verify_section(results)]

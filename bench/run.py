@@ -41,7 +41,7 @@ def to_markdown(sections: list[Section], meta: dict[str, str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _load_previous() -> dict[str, Any]:
+def load_previous() -> dict[str, Any]:
     try:
         data = json.loads((HERE / "results.json").read_text("utf-8"))
         modules: dict[str, Any] = data["modules"]
@@ -62,7 +62,12 @@ def main(argv: list[str]) -> int:
         measured[name] = {"measured": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                           "seconds": round(seconds, 1), "sections": [s.to_json() for s in got]}
     # read what is there only now: a benchmark of another module that finished meanwhile stays
-    modules = _load_previous() | measured
+    write_results(load_previous() | measured)
+    return 0
+
+
+def write_results(modules: dict[str, Any]) -> None:
+    """bench/results.json and bench/results.md from every module's entry."""
     meta = {
         "machine": f"{platform.machine()}, {platform.python_implementation()} "
                    f"{platform.python_version()}, {os.cpu_count()} cores",
@@ -70,12 +75,11 @@ def main(argv: list[str]) -> int:
     }
     (HERE / "results.json").write_text(
         json.dumps({"meta": meta, "modules": modules}, indent=2, ensure_ascii=False) + "\n")
-    sections = [_section(s) for _, m in sorted(modules.items()) for s in m["sections"]]
+    sections = [section_of(s) for _, m in sorted(modules.items()) for s in m["sections"]]
     (HERE / "results.md").write_text(to_markdown(sections, meta))
-    return 0
 
 
-def _section(data: Any) -> Section:
+def section_of(data: Any) -> Section:
     return Section(str(data["title"]), [Row(**r) for r in data["rows"]],
                    list(data.get("notes", [])))
 

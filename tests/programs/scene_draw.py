@@ -2,7 +2,8 @@
 
 Shared by tests/programs/test_calibrate_axis_e2e.py (hypothesis draws) and
 bench/bench_calibration.py (numpy draws): one scene definition, one way to run a program and
-read its record. The ranges are issue 5's acceptance ranges for calibrate_axis.mprog.
+read its record, one statement of the verification's verdict outside the program
+(`GaugeCriteria`). The ranges are issue 5's acceptance ranges for calibrate_axis.mprog.
 
 The true axis is known here because this module writes the scene; the programs never see it.
 """
@@ -16,8 +17,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rotcal import uncertainty
 from rotcal.cli import main
+from rotcal.cli.common import load_and_check
 from rotcal.drivers.virtual import parse_scene
+from rotcal.units import Quantity
 
 ROOT = Path(__file__).resolve().parents[2]
 PROGRAMS = ROOT / "programs"
@@ -218,3 +222,58 @@ def verify(scene: BlockScene, work: Path, seed: int, decimation: int = 1) -> Run
     scene_file.write_text(gauge_scene_toml(scene, seed), encoding="utf-8")
     return run_program(VERIFY, scene_file, work / "verify", work / "cal.sqlite",
                        decimation=decimation)
+
+
+UM_PER_MM = 1000.0
+
+
+@dataclass(frozen=True)
+class GaugeCriteria:
+    """verify_gauge_block.mprog's verdict on a length, restated outside the program for the
+    bench, which counts the verdicts over its scenes (and for the test that holds the two to
+    the same answers): the error E within the CMM's MPE_E at the gauge's length, and
+    |E| ≤ U, with U (k = 2) from the program's budget of one length."""
+
+    nominal_mm: float
+    mpe_a_um: float  # MPE_E = a + b·L/1000 mm
+    mpe_b_um: float
+    l_mpe_mm: float  # the travel of the budget's CMM indication term
+    focus_bias_um: float
+    x0_bias_um: float
+    coverage: float = 2.0
+
+    @classmethod
+    def of_program(cls) -> GaugeCriteria:
+        """The program's own parameters, as its defaults give them."""
+        checked = load_and_check(VERIFY).program
+        assert checked is not None, "verify_gauge_block.mprog does not check clean"
+
+        def mm(name: str) -> float:
+            value = checked.params[name]
+            assert isinstance(value, Quantity)
+            return value.value
+
+        return cls(mm("nominal"), UM_PER_MM * mm("mpe_a"), UM_PER_MM * mm("mpe_b"),
+                   mm("L_mpe"), UM_PER_MM * mm("focus_bias"), UM_PER_MM * mm("x0_bias"))
+
+    @property
+    def mpe_e_um(self) -> float:
+        """The verdict's MPE_E, at the gauge's length: 2.74 µm at 80 mm."""
+        return self.mpe_a_um + self.mpe_b_um * self.nominal_mm / 1000.0
+
+    def expanded_um(self, lengths_mm: Sequence[float]) -> float:
+        """U of one length, as the program's budget gives it: the lengths' scatter (type A,
+        one reading) and the type B terms: the CMM's MPE over L_mpe (not the gauge's
+        length), a focus bias and the stored X0's error, each twice in 2·X0 − XA − XB."""
+        mpe_budget_um = self.mpe_a_um + self.mpe_b_um * self.l_mpe_mm / 1000.0
+        components = [
+            uncertainty.type_a([UM_PER_MM * x for x in lengths_mm], "single", "repeatability"),
+            uncertainty.type_b(mpe_budget_um / 2, "uniform", "cmm_indication"),
+            uncertainty.type_b(self.focus_bias_um, "uniform", "focus_bias", sensitivity=2.0),
+            uncertainty.type_b(self.x0_bias_um, "uniform", "axis_x0", sensitivity=2.0),
+        ]
+        return uncertainty.combine(components, self.coverage).U
+
+    def verdict(self, error_um: float, expanded_um: float) -> tuple[bool, bool]:
+        """(within MPE_E, |E|/U ≤ 1) for one length's error."""
+        return abs(error_um) <= self.mpe_e_um, abs(error_um) <= expanded_um

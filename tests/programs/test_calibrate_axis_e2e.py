@@ -1,4 +1,5 @@
-"""calibrate_axis.mprog and verify_gauge_block.mprog end to end on the virtual machine.
+"""calibrate_axis.mprog end to end on the virtual machine (the verification after it:
+test_verify_gauge_block.py).
 
 Scenes are drawn inside issue 5's acceptance ranges (tests/programs/scene_draw.py), with the
 VM's default noise, on a 4× decimated sensor (512 × 384 px, same field; the programs take
@@ -8,7 +9,6 @@ The truth is the scene each test writes.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import pytest
@@ -17,15 +17,11 @@ from hypothesis import strategies as st
 
 from tests.programs.scene_draw import (
     CALIBRATE,
-    GAUGE_NOMINAL_MM,
     GUESS_MM,
-    PROGRAMS,
-    VERIFY,
     BlockScene,
     Run,
     calibrate,
     draw_block_scene,
-    run_program,
 )
 
 DECIMATION = 4
@@ -128,21 +124,3 @@ def test_calibration_at_the_corners_of_the_ranges(name: str, tmp_path: Path) -> 
     for axis, measured, true in zip(("X0", "Y0", "Z0"), run.origin_mm, scene.origin_mm,
                                     strict=True):
         _assert_close_um(measured, true, f"{name}: {axis}")
-
-
-def test_verification_after_calibration_passes_every_length(tmp_path: Path) -> None:
-    store = tmp_path / "cal.sqlite"
-    scenes = PROGRAMS / "scenes"
-    cal = run_program(CALIBRATE, scenes / "calibrate_axis.toml", tmp_path / "cal", store,
-                      decimation=DECIMATION)
-    assert cal.exit_code == 0, cal.result.get("error")
-    check = run_program(VERIFY, scenes / "verify_gauge_block.toml", tmp_path / "verify", store,
-                        decimation=DECIMATION)
-    assert check.exit_code == 0, (check.result.get("error"), check.failed_checks)
-    lengths = check.value("lengths")
-    assert len(lengths) == 10
-    names = [c["name"] for c in check.result["checks"]]
-    assert names.count("length") == 10 and not check.failed_checks
-    tolerance_mm = check.result["provenance"]["parameters"]["tolerance"]["value"]
-    assert all(abs(x - GAUGE_NOMINAL_MM) <= tolerance_mm for x in lengths)
-    assert math.isclose(check.value("mean_mm"), sum(lengths) / len(lengths), rel_tol=1e-12)
