@@ -10,6 +10,8 @@ import argparse
 import importlib
 import sys
 
+from rotcal.shutdown import Interrupted, handling_signals
+
 SUBCOMMANDS = ("check", "run", "report", "edge", "focus", "sim")
 
 
@@ -31,15 +33,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        status: int = args.func(args)
-    except KeyboardInterrupt:
-        print("rotcal: interrupted", file=sys.stderr)
-        return 130
-    except Exception as exc:  # a bug: say so plainly, without a traceback
-        print(f"rotcal {args.command}: internal error ({type(exc).__name__}: {exc}); please "
-              "report it with the command and its input", file=sys.stderr)
-        return 70
+    """Run one command. SIGINT, SIGTERM and SIGHUP take one path from the first moment: a
+    run stops its machine and keeps its record (exit 3); before a run starts, or in another
+    command, the process says so and exits 130, never with a traceback."""
+    with handling_signals():
+        command = "rotcal"
+        try:
+            args = build_parser().parse_args(argv)
+            command = f"rotcal {args.command}"
+            status: int = args.func(args)
+        except (Interrupted, KeyboardInterrupt) as exc:
+            name = exc.signal_name if isinstance(exc, Interrupted) else "SIGINT"
+            print(f"{command}: interrupted by {name}", file=sys.stderr)
+            return 130
+        except Exception as exc:  # a bug: say so plainly, without a traceback
+            print(f"{command}: internal error ({type(exc).__name__}: {exc}); please "
+                  "report it with the command and its input", file=sys.stderr)
+            return 70
     return status

@@ -1,0 +1,70 @@
+"""One way for a run to end when the process is told to stop: SIGINT, SIGTERM or SIGHUP.
+
+While the handlers are installed (`handling_signals()`, done by the command line), the first
+of these signals raises `Interrupted` in the main thread, wherever the run is: the
+interpreter then stops the machine and writes its record as aborted, naming the signal. From
+that moment, and once a run writes its record and commits its calibration
+(`stop_raising()`), a signal is only noted: a second Ctrl-C cannot cut the shutdown short
+and leave a half-written record or a calibration without its run.
+"""
+
+from __future__ import annotations
+
+import signal
+from collections.abc import Iterator
+from contextlib import contextmanager
+from types import FrameType
+from typing import ClassVar
+
+SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP")
+                if hasattr(signal, name))
+
+
+class Interrupted(BaseException):
+    """The process was signalled to stop. A BaseException, like KeyboardInterrupt, so that
+    no `except Exception` on the way swallows it."""
+
+    def __init__(self, signal_name: str) -> None:
+        self.signal_name = signal_name
+        super().__init__(f"interrupted by {signal_name}")
+
+
+class _State:
+    raising: ClassVar[bool] = True
+    noted: ClassVar[list[str]] = []
+
+
+def _handler(signum: int, frame: FrameType | None) -> None:
+    name = signal.Signals(signum).name
+    _State.noted.append(name)
+    if _State.raising:
+        _State.raising = False  # the shutdown that follows runs to its end
+        raise Interrupted(name)
+
+
+@contextmanager
+def handling_signals() -> Iterator[None]:
+    """Install the handlers for the duration (the previous ones are restored after). A
+    signal the process was started with ignored (`nohup`, a background job's SIGINT) stays
+    ignored."""
+    previous = {s: signal.getsignal(s) for s in SIGNALS}
+    _State.raising, _State.noted = True, []
+    for s, handler in previous.items():
+        if handler is not signal.SIG_IGN:
+            signal.signal(s, _handler)
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def stop_raising() -> None:
+    """The run is ending (aborting, or writing its record and committing its calibration):
+    from now on a signal is noted, never raised, so nothing can cut that short."""
+    _State.raising = False
+
+
+def noted() -> tuple[str, ...]:
+    """The signals received so far, in order (raised or only noted)."""
+    return tuple(_State.noted)
