@@ -31,7 +31,8 @@ from rotcal.drivers.modbus_table import (
     check_target,
 )
 from rotcal.drivers.toml_input import first_error, load_toml
-from rotcal.drivers.virtual import EXAMPLE_SCENE, Scene, VirtualMachine, load_scene, parse_scene
+from rotcal.drivers.virtual import Scene, VirtualMachine, load_scene
+from rotcal.drivers.virtual.scene import CmmSpec
 from rotcal.machine import (
     AXIS_NAMES,
     AxisLimits,
@@ -389,12 +390,13 @@ class ComposedMachine:
             close()
 
 
-def _scene_for(config: MachineConfig, scene: Scene | None) -> Scene:
+def _scene_for(config: MachineConfig, scene: Scene | None) -> Scene | None:
+    """The scene given, else the configuration's [virtual] scene, else none."""
     if scene is not None:
         return scene
     if config.spec.virtual.scene is not None:
         return load_scene(config.resolve(config.spec.virtual.scene))
-    return parse_scene(EXAMPLE_SCENE, "<built-in example scene>")
+    return None
 
 
 def _modbus_table(config: MachineConfig) -> ModbusTable:
@@ -435,8 +437,10 @@ def _real_camera(config: MachineConfig) -> OpenCVCamera | ReplayCamera:
 
 def checker_limits(config: MachineConfig, scene: Scene | None = None) -> dict[str, AxisLimits]:
     """The axes' limits for the static checker, without building or connecting anything:
-    the virtual travel (from the scene, as `build_machine` picks it) within `limits_mm`."""
-    cmm = _scene_for(config, scene).spec.cmm
+    the virtual travel (from the scene, as `build_machine` picks it; without one, the
+    virtual CMM's default travel) within `limits_mm`."""
+    chosen = _scene_for(config, scene)
+    cmm = chosen.spec.cmm if chosen is not None else CmmSpec()
     travel = (cmm.x_range, cmm.y_range, cmm.z_range)
     configured = config.spec.axes.limits_by_axis()
     return {
@@ -449,10 +453,13 @@ def build_machine(
     config: MachineConfig, *, scene: Scene | None = None, decimation: int | None = None
 ) -> ComposedMachine:
     """Compose the configured machine. `scene` (e.g. `rotcal run --scene`) overrides the
-    configuration's [virtual] scene (without either: the built-in example scene), and
-    `decimation` its [virtual] decimation."""
+    configuration's [virtual] scene (without either: a ConfigError; the built-in example
+    scene is used only when given), and `decimation` its [virtual] decimation."""
     spec = config.spec
     chosen_scene = _scene_for(config, scene)
+    if chosen_scene is None:
+        raise ConfigError(f"{config.source}: no scene for the virtual parts: set [virtual] "
+                          "scene, or give one (rotcal run --scene FILE, or --scene example)")
     vm = VirtualMachine(chosen_scene, decimation=decimation or spec.virtual.decimation)
     axes: LinearAxes = LimitedAxes(vm.axes, spec.axes.limits_by_axis())
     stoppers: list[Callable[[], None]] = [vm.stop]

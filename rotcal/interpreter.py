@@ -120,6 +120,8 @@ Progress = Callable[[ast.Stmt, float], None]
 @dataclass
 class _Scope:
     variables: dict[str, Value] = field(default_factory=dict)
+    procedure: str | None = None  # None: the main program's scope
+    call: ast.Span | None = None  # where the procedure was called
 
 
 class Interpreter:
@@ -172,7 +174,8 @@ class Interpreter:
         self.record.journal("end", status=status, machine_time_s=machine_time)
         self.record.provenance["machine_time_s"] = machine_time
         self.record.provenance["wall_time_s"] = time.monotonic() - self._started
-        result = self.record.finish(status, error=error)
+        extra = {"unreported_values": self._unreported_values()} if error else None
+        result = self.record.finish(status, error=error, extra=extra)
         failed = sum(1 for c in self.record.checks if not c.passed)
         return RunOutcome(status, error, failed, result)
 
@@ -191,9 +194,27 @@ class Interpreter:
             message = f"internal error ({type(exc).__name__}: {exc}); please report it"
             self.record.journal("internal_error", traceback=traceback.format_exc())
         error = {"message": message, "file": span.file, "line": span.line,
-                 "column": span.column}
+                 "column": span.column, "called_from": self._call_chain()}
         self.record.journal("abort", **error)
         return error
+
+    def _call_chain(self) -> list[dict[str, Any]]:
+        """The procedure calls under way, innermost first: where each call was made and the
+        procedure it called. Empty in the main program."""
+        return [{"file": s.call.file, "line": s.call.line, "column": s.call.column,
+                 "procedure": s.procedure}
+                for s in reversed(self.scopes) if s.call is not None]
+
+    def _unreported_values(self) -> list[dict[str, Any]]:
+        """Every variable of the scopes live at an abort whose value is not in the record's
+        `values` as it stands: the main program's, then each called procedure's locals."""
+        kept = []
+        for scope in self.scopes:
+            for name, value in scope.variables.items():
+                shown = value_json(value, name)
+                if self.record.values.get(name) != shown:
+                    kept.append({"name": name, "procedure": scope.procedure, **shown})
+        return kept
 
     def _block(self, statements: Iterable[ast.Stmt]) -> None:
         for statement in statements:
@@ -216,8 +237,11 @@ class Interpreter:
                        name.span)
 
     def _log(self, event: str, span: ast.Span, **fields: Any) -> None:
-        """A journal line for something done at `span` (its file and line)."""
-        self.record.journal(event, file=span.file, line=span.line, **fields)
+        """A journal line for something done at `span` (its file and line), and inside a
+        procedure the calls that led there (`called_from`, innermost first)."""
+        chain = self._call_chain()
+        where = {"called_from": chain} if chain else {}
+        self.record.journal(event, file=span.file, line=span.line, **where, **fields)
 
     def _set(self, name: str, value: Value) -> None:
         self.scopes[-1].variables[name] = value
@@ -227,17 +251,20 @@ class Interpreter:
         if len(self.scopes) > MAX_CALL_DEPTH:
             raise RunError(f"procedures call each other more than {MAX_CALL_DEPTH} deep",
                            node.span)
-        self.scopes.append(_Scope(dict(zip(procedure.params, args, strict=True))))
-        caller = self.current
         self._log("call", node.span, procedure=node.func)
+        self.scopes.append(_Scope(dict(zip(procedure.params, args, strict=True)), node.func,
+                                  node.span))
+        caller = self.current
+        value: Value = ()
         try:
             self._block(procedure.body)
         except _Return as ret:
-            return ret.value if ret.value is not None else ()
-        finally:
-            self.scopes.pop()
-            self.current = caller
-        return ()
+            value = ret.value if ret.value is not None else ()
+        # on an error the scope stays: the abort names the calls under way and keeps the
+        # procedure's values
+        self.scopes.pop()
+        self.current = caller
+        return value
 
     # ------------------------------------------------------------ statements
     def _expression(self, s: ast.ExprStmt) -> None:

@@ -55,6 +55,14 @@ def value_json(value: Value, name: str | None = None) -> dict[str, Any]:
     return {"value": value, "unit": None}
 
 
+def call_chain_text(called_from: Sequence[Mapping[str, Any]]) -> str:
+    """A record's `called_from` (innermost call first) in words: `in P, called from
+    FILE:LINE:COL in Q, called from FILE:LINE:COL`; "" in the main program."""
+    text = " in ".join(f"{c.get('procedure')}, called from "
+                       f"{c.get('file')}:{c.get('line')}:{c.get('column')}" for c in called_from)
+    return f"in {text}" if text else ""
+
+
 def write_json_atomic(path: Path, data: Any) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
+from typing import TYPE_CHECKING
 
 from rotcal import ast
+
+if TYPE_CHECKING:
+    from rotcal.loader import ProgramUnit
 
 
 def children(node: ast.Node) -> Iterator[ast.Node]:
@@ -37,3 +41,38 @@ def names_read(nodes: tuple[ast.Node, ...]) -> set[str]:
 
 def calls_in(node: ast.Node) -> list[ast.Call]:
     return [n for n in descendants(node) if isinstance(n, ast.Call)]
+
+
+MACHINE_NODES: tuple[type[ast.Node], ...] = (
+    ast.Move, ast.Rotate, ast.Home, ast.Lock, ast.Unlock, ast.Capture,
+    ast.Focus, ast.Edge, ast.Shadow, ast.Seek, ast.Reading)
+MACHINE_FUNCTIONS = frozenset({"camera_pixel_size"})  # run-time functions that ask the machine
+
+
+def uses_machine(unit: ProgramUnit, procedures: Mapping[str, ast.Procedure]) -> bool:
+    """Whether running `unit` can touch the machine: a machine statement or expression in
+    what runs (the main program, its included files' statements, and the body of every
+    procedure called from there, however deep). A procedure never called does not count."""
+    return any(isinstance(n, MACHINE_NODES)
+               or (isinstance(n, ast.Call) and n.func in MACHINE_FUNCTIONS)
+               for n in _reached(unit, procedures))
+
+
+def _reached(unit: ProgramUnit, procedures: Mapping[str, ast.Procedure]) -> Iterator[ast.Node]:
+    """Every node a run of `unit` can reach, each procedure body once; declarations'
+    bodies only through their calls."""
+    pending: list[ast.Node] = list(reversed(unit.root.statements))
+    entered: set[str] = set()
+    while pending:
+        node = pending.pop()
+        if isinstance(node, ast.Procedure):
+            continue
+        yield node
+        if isinstance(node, ast.Include):
+            included = unit.include_of(node)
+            pending.extend(reversed(included.statements) if included is not None else ())
+            continue
+        if isinstance(node, ast.Call) and node.func in procedures and node.func not in entered:
+            entered.add(node.func)
+            pending.extend(reversed(procedures[node.func].body))
+        pending.extend(reversed(list(children(node))))

@@ -13,7 +13,7 @@ from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, pr
 
 from rotcal.vision import Region
 from tests.fakes import FakeMachine, FakeVision
-from tests.helpers import journal, result_json, run_text
+from tests.helpers import journal, result_json, run_text, write
 
 
 def test_values_units_and_report(tmp_path: Path) -> None:
@@ -346,3 +346,80 @@ def test_later_defaults_follow_an_override(tmp_path: Path) -> None:
     outcome, _ = run_text(tmp_path, 'param W = 40 mm "width"\nparam span = W / 2 - 6.5 mm "s"\n'
                           "x = span\nreport x\n", overrides={"W": "30mm"})
     assert outcome.result["values"]["x"]["value"] == pytest.approx(8.5)
+
+
+CHAIN_LIBRARY = """\
+procedure inner(d)
+    here = reading X
+    move X by d
+    return here
+end
+
+procedure outer(d)
+    twice = 2 * d
+    return inner(twice)
+end
+"""
+CHAIN_MAIN = """\
+include "lib/moves.mprog"
+x = 3 mm
+report x
+y = 4 mm
+move X to 100 mm
+r = outer(300 mm)
+report r, y
+"""
+
+
+def _chain_run(tmp: Path) -> tuple[dict[str, object], list[dict[str, object]]]:
+    write(tmp, CHAIN_LIBRARY, "lib/moves.mprog")
+    outcome, _ = run_text(tmp, CHAIN_MAIN)  # the fake's X travel ends at 500 mm
+    assert outcome.exit_code == 3
+    return result_json(tmp), journal(tmp)
+
+
+def test_an_error_in_a_procedure_names_the_calls_that_led_there(tmp_path: Path) -> None:
+    result, _ = _chain_run(tmp_path)
+    error = result["error"]
+    assert isinstance(error, dict)
+    assert (error["file"], error["line"], error["column"]) == ("lib/moves.mprog", 3, 5)
+    assert error["called_from"] == [
+        {"file": "lib/moves.mprog", "line": 9, "column": 12, "procedure": "inner"},
+        {"file": "prog.mprog", "line": 6, "column": 5, "procedure": "outer"}]
+
+
+def test_journal_events_inside_a_procedure_carry_the_chain(tmp_path: Path) -> None:
+    _, events = _chain_run(tmp_path)
+    by_kind = {str(e["event"]): e for e in events}
+    assert "called_from" not in by_kind["report"]  # the main program's own line
+    assert by_kind["call"]["procedure"] == "inner"  # the last call: made inside outer
+    assert by_kind["call"]["called_from"] == [
+        {"file": "prog.mprog", "line": 6, "column": 5, "procedure": "outer"}]
+    failing_move = [e for e in events if e["event"] == "move"][-1]
+    assert (failing_move["file"], failing_move["line"]) == ("lib/moves.mprog", 3)
+    assert [c["procedure"] for c in failing_move["called_from"]] == ["inner", "outer"]  # type: ignore[attr-defined]
+    assert by_kind["abort"]["called_from"] == result_json(tmp_path)["error"]["called_from"]
+
+
+def test_an_aborted_run_keeps_its_values_marked_not_reported(tmp_path: Path) -> None:
+    result, _ = _chain_run(tmp_path)
+    assert result["values"] == {"x": {"value": 3.0, "unit": "mm"}}  # reported: as before
+    assert result["unreported_values"] == [
+        {"name": "y", "procedure": None, "value": 4.0, "unit": "mm"},
+        {"name": "d", "procedure": "outer", "value": 300.0, "unit": "mm"},
+        {"name": "twice", "procedure": "outer", "value": 600.0, "unit": "mm"},
+        {"name": "d", "procedure": "inner", "value": 600.0, "unit": "mm"},
+        {"name": "here", "procedure": "inner", "value": 100.0, "unit": "mm"}]
+
+
+def test_a_value_changed_after_its_report_is_kept_too(tmp_path: Path) -> None:
+    outcome, _ = run_text(tmp_path, "x = 1 mm\nreport x\nx = 2 mm\nassert x < 1 mm \"big\"\n")
+    assert outcome.exit_code == 3
+    assert outcome.result["values"]["x"]["value"] == 1.0
+    assert outcome.result["unreported_values"] == [
+        {"name": "x", "procedure": None, "value": 2.0, "unit": "mm"}]
+
+
+def test_a_completed_run_has_no_unreported_values(tmp_path: Path) -> None:
+    outcome, _ = run_text(tmp_path, "x = 1 mm\ny = x * 2\nreport y\n")
+    assert outcome.status == "completed" and "unreported_values" not in outcome.result

@@ -17,13 +17,20 @@ import rotcal
 import rotcal.vision
 from rotcal import ast
 from rotcal.cli.common import UsageError, load_and_check, parse_sets
-from rotcal.cli.machines import MachineChoice, add_machine_arguments
+from rotcal.cli.machines import (
+    NO_MACHINE_PROVENANCE,
+    MachineChoice,
+    NoMachine,
+    add_machine_arguments,
+)
+from rotcal.cli.out_dir import prepare_out
 from rotcal.interpreter import Interpreter, RunOutcome
 from rotcal.machine import MachineError
-from rotcal.record import RunRecord, value_json
+from rotcal.record import RunRecord, call_chain_text, value_json
 from rotcal.report import ReportError, write_report
 from rotcal.store import SqliteStore, default_store_path
 from rotcal.unparse import statement_head
+from rotcal.walk import uses_machine
 
 _SHOWN = (ast.Move, ast.Rotate, ast.Home, ast.Capture, ast.ExprStmt, ast.Assign, ast.Report,
           ast.CheckWithin, ast.CheckBetween, ast.SaveCalibration, ast.Lock, ast.Unlock)
@@ -39,7 +46,10 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
                    help="a parameter value with its unit, e.g. L=20.0012mm")
     p.add_argument("--out", type=Path, metavar="DIR",
-                   help="where the run record goes; default runs/<UTC time>-<program name>")
+                   help="where the run record goes: a new or empty folder; default "
+                        "runs/<UTC time>-<program name>")
+    p.add_argument("--overwrite", action="store_true",
+                   help="empty the --out folder first when it is not empty")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.add_argument("--store", type=Path, metavar="PATH",
                    help="the calibration store (SQLite); default: $ROTCAL_STORE, else "
@@ -92,12 +102,29 @@ def run_program(args: argparse.Namespace) -> int:
         print("rotcal run: the program has errors; nothing was moved", file=sys.stderr)
         return 1
     program = checked.program
+    out = args.out or _default_out(program.name)
+    store = SqliteStore(default_store_path(args.store))
+    needs_machine = uses_machine(program.unit, program.procedures)
     try:
-        machine, machine_provenance = choice.build(args.program)
+        missing = choice.missing_scene(args.program) if needs_machine else None
+        if missing is not None:
+            raise UsageError(missing)
+        created = prepare_out(out, overwrite=args.overwrite,
+                              keep=(args.program, store.path, Path.cwd()))
+    except UsageError as exc:
+        print(f"rotcal run: error: {exc}; nothing was moved", file=sys.stderr)
+        return 1
+    if not needs_machine and choice.asked:
+        print(f"rotcal run: note: {args.program} never uses the machine; it runs with none "
+              "(--machine and --scene are not used)", file=sys.stderr)
+    try:
+        machine, machine_provenance = (
+            choice.build(args.program) if needs_machine else (NoMachine(), NO_MACHINE_PROVENANCE))
     except (UsageError, MachineError) as exc:
         print(f"rotcal run: error: {exc}", file=sys.stderr)
+        if created:
+            out.rmdir()  # still empty: the record was never begun
         return 3
-    out = args.out or _default_out(program.name)
     root_text = checked.sources.get(str(args.program), "")
     provenance = {
         "program": program.name,
@@ -116,7 +143,6 @@ def run_program(args: argparse.Namespace) -> int:
     }
     record = RunRecord(out, provenance)
     progress = None if args.quiet else _ProgressPrinter(sys.stderr)
-    store = SqliteStore(default_store_path(args.store))
     record.provenance["store"] = str(store.path)
     interpreter = Interpreter(program, machine, record, rotcal.vision, progress, store)
     try:
@@ -147,6 +173,8 @@ def _summary(outcome: RunOutcome, out: Path, stream: TextIO) -> None:
     if outcome.error is not None:
         e = outcome.error
         print(f"{e['file']}:{e['line']}:{e['column']}: error: {e['message']}", file=sys.stderr)
+        if e.get("called_from"):
+            print(f"  {call_chain_text(e['called_from'])}", file=sys.stderr)
         print(f"run aborted; partial record in {out}", file=sys.stderr)
     else:
         machine_time = result["provenance"].get("machine_time_s", 0.0)

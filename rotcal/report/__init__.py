@@ -25,6 +25,7 @@ from rotcal.report.sections import (
     header,
     program_section,
     status_of,
+    unreported_section,
     values_section,
 )
 
@@ -37,6 +38,9 @@ def build_report(run: RunData) -> str:
     """The report's HTML for a loaded run record."""
     body: list[tuple[str, str, str]] = []  # (anchor, navigation label, html)
     body.append(("values", "Values", values_section(run)))
+    unreported = unreported_section(run)
+    if unreported:
+        body.append(("unreported", "Not reported", unreported))
     if run.checks:
         plot = checks_figures(run.checks)
         body.append(("checks", "Checks", section("checks", "Checks",

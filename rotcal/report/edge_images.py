@@ -289,14 +289,14 @@ def other_images(run: RunData, images: Images) -> str:
         except VisionError:
             continue
         capture = captures.get(name, {})
-        where = ", ".join(f"{esc(k)} {num(v, 'mm')}"
-                          for k, v in as_dict(capture.get("readings_mm")).items())
+        readings = ", ".join(f"{esc(k)} {num(v, 'mm')}"
+                             for k, v in as_dict(capture.get("readings_mm")).items())
         if as_float(capture.get("table_deg")) is not None:
-            where += f", table {num(capture.get('table_deg'), 'deg')}"
-        line = f"line {esc(capture['line'])}; " if "line" in capture else ""
+            readings += f", table {num(capture.get('table_deg'), 'deg')}"
+        line = f"{where(capture)}; " if "line" in capture else ""
         figures.append(f"<figure><img src=\"{uri}\" width=\"{shown_w}\" "
                        f"height=\"{shown_h}\" alt=\"{esc(name)}\"><figcaption><code>{esc(name)}"
-                       f"</code><br>{line}{where}</figcaption></figure>")
+                       f"</code><br>{line}{readings}</figcaption></figure>")
     if not figures:
         return ""
     more = (f"<p class=\"muted\">{len(rest) - MAX_THUMBS} more not shown.</p>"

@@ -5,14 +5,24 @@ from __future__ import annotations
 from typing import Any
 
 from rotcal.report.markup import as_float, esc, num, number_text, unit_text
-from rotcal.report.run_data import RunData, as_list
+from rotcal.report.run_data import RunData, as_dict, as_list
 from rotcal.report.svg import Frame, Scale, line, nice_ticks, padded, text, tick_text
 
 
 def where(event: dict[str, Any]) -> str:
-    """`line N`, and the file when the event names one (a line inside an included file)."""
-    line_text = f"line {esc(event.get('line', '?'))}"
-    return f"{line_text} of <code>{esc(event['file'])}</code>" if "file" in event else line_text
+    """`line N`, and the file when the event names one (a line inside an included file);
+    inside a procedure, the calls that led there: `in P, called from line M of FILE`."""
+    text = _line_of(event)
+    for call in as_list(event.get("called_from")):
+        call = as_dict(call)
+        text += (f" in <code>{esc(call.get('procedure', '?'))}</code>, called from "
+                 f"{_line_of(call)}")
+    return text
+
+
+def _line_of(place: dict[str, Any]) -> str:
+    line_text = f"line {esc(place.get('line', '?'))}"
+    return f"{line_text} of <code>{esc(place['file'])}</code>" if "file" in place else line_text
 
 
 def figure(svg: str, caption: str) -> str:

@@ -65,7 +65,10 @@ def header(run: RunData) -> str:
                          f"{num(camera.get('pixel_size_mm'), 'mm')}/px, "
                          f"{esc(camera.get('bit_depth', '?'))}-bit")
     scene_text = "<span class=\"muted\">none (a real machine)</span>"
-    if scene:
+    if kind == "none":
+        machine_text = "none: the program never uses the machine"
+        scene_text = "<span class=\"muted\">none needed</span>"
+    elif scene:
         scene_text = f"<code>{esc(scene.get('source', '?'))}</code>"
         if p.get("seed") is not None:
             scene_text += f", seed {esc(p['seed'])}"
@@ -130,8 +133,22 @@ def _error_box(run: RunData) -> str:
         quoted = "<pre class=\"quote\">" + "\n".join(shown) + "</pre>"
         where = f"<a href=\"#{_anchor(run, file, line)}\">{where}</a>"
     return (f"<section id=\"error\" class=\"error\"><h2>Where it stopped</h2>"
-            f"<p class=\"message\">{esc(message)}</p><p>at {where}</p>{quoted}"
-            f"{_last_position(run)}</section>")
+            f"<p class=\"message\">{esc(message)}</p><p>at {where}{_calls(run, error)}</p>"
+            f"{quoted}{_last_position(run)}</section>")
+
+
+def _calls(run: RunData, error: dict[str, Any]) -> str:
+    """`in P, called from FILE:LINE:COL …` (each calling line linked to the listing) for an
+    error inside a procedure; "" in the main program."""
+    text = ""
+    for call in as_list(error.get("called_from")):
+        call = as_dict(call)
+        file, line = call.get("file", "?"), call.get("line")
+        place = f"{esc(file)}:{esc(line)}:{esc(call.get('column'))}"
+        if isinstance(line, int):
+            place = f"<a href=\"#{_anchor(run, file, line)}\">{place}</a>"
+        text += f" in <code>{esc(call.get('procedure', '?'))}</code>, called from {place}"
+    return text
 
 
 def _last_position(run: RunData) -> str:
@@ -168,6 +185,23 @@ def values_section(run: RunData) -> str:
     cells = "".join(f"<div class=\"value\"><code>{esc(k)}</code><span>{entry_html(v)}</span></div>"
                     for k, v in values.items())
     return section("values", "Values", f"<div class=\"values\">{cells}</div>")
+
+
+def unreported_section(run: RunData) -> str:
+    """An aborted run's variables as they stood, never reported: kept as evidence."""
+    entries = [e for e in as_list(run.result.get("unreported_values")) if isinstance(e, dict)]
+    if not entries:
+        return ""
+    rows = [[f"<code>{esc(e.get('name', '?'))}</code>",
+             "main program" if e.get("procedure") is None
+             else f"in <code>{esc(e['procedure'])}</code>",
+             entry_html(e)] for e in entries]
+    note = ("<p class=\"muted\">The run stopped before reporting these: each variable as it "
+            "stood at the error, in the main program and in the procedures under way. They are "
+            "not results of the program: nothing checked or reported them.</p>")
+    return section("unreported", "Values not reported",
+                   note + table(["name", "where", "value (not reported)"], rows,
+                                css="unreported"))
 
 
 def checks_table(run: RunData) -> str:

@@ -27,6 +27,7 @@ check x within 190 mm ± 1 um
 
 
 def _run(tmp: Path, text: str, *extra: str) -> tuple[int, Path]:
+    tmp.mkdir(parents=True, exist_ok=True)
     program = tmp / "prog.mprog"
     program.write_text(text, encoding="utf-8")
     out = tmp / "out"
@@ -62,9 +63,10 @@ def test_run_completes_with_record(tmp_path: Path) -> None:
 
 
 def test_failed_check_exits_4(tmp_path: Path) -> None:
-    code, _ = _run(tmp_path, PROGRAM, "--set", "L=20.5mm")
+    code, _ = _run(tmp_path / "passing", PROGRAM, "--set", "L=20.5mm")
     assert code == 0
-    code, out = _run(tmp_path, PROGRAM.replace("± 1 um", "± 1 um\ncheck x within 1 mm ± 1 um"))
+    failing = PROGRAM.replace("± 1 um", "± 1 um\ncheck x within 1 mm ± 1 um")
+    code, out = _run(tmp_path / "failing", failing)
     assert code == 4
     checks = _result(out)["checks"]
     assert isinstance(checks, list) and [c["passed"] for c in checks] == [True, False]
@@ -130,3 +132,23 @@ def test_small_values_print_with_their_digits(tmp_path: Path,
     assert "u = 3.217e-08 mm" in shown
     assert "v = (0.000000, 0.250000, 2e-05) mm" in shown
     assert "w = 0.500000 mm" in shown
+
+
+def test_an_error_in_a_library_procedure_names_its_caller(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The console's error line keeps the library's line first, and says who called it."""
+    (tmp_path / "lib").mkdir()
+    (tmp_path / "lib" / "far.mprog").write_text(
+        "procedure step(d)\n    move X by d\nend\n\nprocedure twice(d)\n    step(d)\n"
+        "    step(d)\nend\n", encoding="utf-8")
+    code, out = _run(tmp_path, 'include "lib/far.mprog"\nmove X to 190 mm\ntwice(200 mm)\n')
+    assert code == 3
+    library, main_file = tmp_path / "lib" / "far.mprog", tmp_path / "prog.mprog"
+    lines = capsys.readouterr().err.splitlines()
+    at = next(i for i, line in enumerate(lines) if ": error: " in line)
+    assert lines[at].startswith(f"{library}:2:5: error: machine error: ")
+    assert lines[at + 1] == (f"  in step, called from {library}:7:5 in twice, called from "
+                             f"{main_file}:3:1")
+    error = _result(out)["error"]
+    assert isinstance(error, dict)
+    assert [c["procedure"] for c in error["called_from"]] == ["step", "twice"]

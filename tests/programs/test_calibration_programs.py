@@ -83,8 +83,9 @@ def test_programs_measure_with_the_stored_pixel_size(tmp_path: Path) -> None:
 
     assert k_used("before") == pytest.approx(0.00115, rel=1e-12)   # nominal, nothing stored
     ratio = _run(tmp_path, "calibrate_pixel_size")["calibration"]["k_ratio"]["value"]
-    assert k_used("after") == pytest.approx(0.00115 * ratio, rel=1e-12)
-    assert abs(k_used("after") / _truth("calibrate_pixel_size").pixel_mm * 4 - 1) < 3e-4
+    after = k_used("after")
+    assert after == pytest.approx(0.00115 * ratio, rel=1e-12)
+    assert abs(after / _truth("calibrate_pixel_size").pixel_mm * 4 - 1) < 3e-4
 
 
 def test_calibrate_axis_multiangle_finds_the_axis(tmp_path: Path) -> None:

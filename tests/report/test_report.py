@@ -147,3 +147,47 @@ def test_the_scene_line_names_a_machine_seed_other_than_the_seed(tmp_path: Path)
 
     assert "seed 11, machine seed 7" in scene_line({"seed": 11, "machine_seed": 7})
     assert "machine seed" not in scene_line({"seed": 7, "machine_seed": 7})
+
+
+def _procedure_record(folder: Path) -> Path:
+    """An aborted run whose focus and error were inside a library procedure."""
+    chain = [{"file": "lib/focus.mprog", "line": 9, "column": 12, "procedure": "focus_face"},
+             {"file": "block.mprog", "line": 20, "column": 8, "procedure": "measure"}]
+    focus = {"t_s": 1.0, "event": "focus", "file": "lib/focus.mprog", "line": 4,
+             "called_from": chain, "axis": "X", "lower_mm": 1.0, "upper_mm": 2.0,
+             "best_mm": 1.5, "samples": [[1.0, 0.2], [1.5, 1.0], [2.0, 0.3]]}
+    error = {"message": "focus along X: the focus curve is flat", "file": "lib/focus.mprog",
+             "line": 6, "column": 5, "called_from": chain}
+    unreported = [{"name": "guess_mm", "procedure": None, "value": 194.5, "unit": "mm"},
+                  {"name": "face", "procedure": "focus_face", "value": 1.5, "unit": "mm"}]
+    program_text = "\n".join(f"# line {n}" for n in range(1, 25))
+    provenance = {"program_file": "block.mprog", "program_text": program_text,
+                  "included_files": {"lib/focus.mprog": {"text": program_text}}}
+    (folder / "result.json").write_text(json.dumps({
+        "status": "aborted", "error": error, "values": {}, "unreported_values": unreported,
+        "provenance": provenance}))
+    (folder / "journal.jsonl").write_text(json.dumps(focus) + "\n")
+    return folder
+
+
+def test_captions_and_the_error_name_the_calling_lines(tmp_path: Path) -> None:
+    page = scan(build_report(load_run(_procedure_record(tmp_path))))
+    text = page.plain_text
+    assert ("line 4 of lib/focus.mprog in focus_face, called from line 9 of lib/focus.mprog "
+            "in measure, called from line 20 of block.mprog") in text  # the focus caption
+    assert ("at lib/focus.mprog:6:5 in focus_face, called from lib/focus.mprog:9:12 in "
+            "measure, called from block.mprog:20:8") in text
+    links = [a.attrs["href"] for a in page.all("a")]
+    assert "#src0-L20" in links and "#src1-L9" in links  # each calling line, in its listing
+
+
+def test_values_not_reported_have_their_own_section(tmp_path: Path) -> None:
+    page = scan(build_report(load_run(_procedure_record(tmp_path))))
+    sections = {s.attrs.get("id"): s for s in page.all("section")}
+    assert "unreported" in sections
+    text = page.plain_text
+    assert "Values not reported" in text and "not results of the program" in text
+    assert "guess_mmmain program194.50000\u2009mm" in text  # name, where, value: one row
+    assert "facein focus_face1.50000\u2009mm" in text
+    assert len(page.with_class("unreported")) == 1
+    assert "No value was reported." in text  # the reported values stay apart
