@@ -20,6 +20,8 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from rotcal.ast import Span
+from rotcal.diagnostics import call_chain
 from rotcal.uncertainty import Combined, Component, MonteCarlo
 from rotcal.units import Dimension, Quantity, display_unit, lookup_unit, suffix_unit
 from rotcal.values import Record, Region, Value, Vector
@@ -53,6 +55,15 @@ def value_json(value: Value, name: str | None = None) -> dict[str, Any]:
     if isinstance(value, Region):
         return {"value": [value.u0, value.v0, value.u1, value.v1], "unit": "px"}
     return {"value": value, "unit": None}
+
+
+def call_chain_text(called_from: Sequence[Mapping[str, Any]]) -> str:
+    """A record's `called_from` (innermost call first) in words: `in P, called from
+    FILE:LINE:COL in Q, called from FILE:LINE:COL`; "" in the main program."""
+    calls = [(str(c.get("procedure")), Span(file=str(c.get("file")), line=int(c.get("line", 0)),
+                                            column=int(c.get("column", 0))))
+             for c in reversed(called_from)]
+    return call_chain(calls)
 
 
 def write_json_atomic(path: Path, data: Any) -> None:
