@@ -602,6 +602,8 @@ def _check_return(c: _Checker, s: ast.Return, env: Env) -> None:
     if env.procedure is None:
         c.error("'return' belongs inside a procedure", s.span)
     returned = t.NOTHING if s.value is None else c.type_of(s.value, env)
+    if s.value is not None and isinstance(returned, t.NothingT):
+        c.error("this procedure returns no value", s.value.span)
     if c.returns:
         c.returns[-1].append(returned)
 

@@ -15,6 +15,7 @@ REPO = Path(__file__).resolve().parents[1]
 LIBRARY = """\
 procedure touches(d)
     move X by d
+    return d
 end
 procedure pure(a)
     return a * 2
