@@ -8,6 +8,7 @@ protocol, image measurements through a `Vision` object.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 import traceback
@@ -17,11 +18,18 @@ from typing import Any, Protocol
 
 import numpy.typing as npt
 
-from rotcal import ast, uncertainty
+from rotcal import ast, shutdown, uncertainty
 from rotcal.check import CheckedProgram
 from rotcal.evaluate import Evaluator, LocatedError
 from rotcal.machine import Frame, Machine, MachineError
-from rotcal.record import CheckEntry, RunRecord, budget_table, shown_unit, value_json
+from rotcal.record import (
+    CheckEntry,
+    RecordError,
+    RunRecord,
+    budget_table,
+    shown_unit,
+    value_json,
+)
 from rotcal.store import CalibrationStore, StoreError
 from rotcal.units import (
     ANGLE,
@@ -141,6 +149,7 @@ class Interpreter:
         self.last_frame: Frame | None = None
         self.last_image: str | None = None  # where the last frame was saved, if it was
         self.current: ast.Stmt | None = None
+        self.pending: dict[str, Any] | None = None  # the calibration to commit at the end
         self.evaluate = Evaluator(self._lookup, self)
         self._started = time.monotonic()
         self._clock0 = 0.0
@@ -158,31 +167,89 @@ class Interpreter:
 
     # ------------------------------------------------------------ running
     def run(self) -> RunOutcome:
-        self._clock0 = self.machine.clock_s()
-        self.record.journal("start", program=self.program.name,
-                            params={k: value_json(v, k) for k, v in self.program.params.items()})
+        """Run the program; however it ends, the machine is stopped if it did not complete,
+        the record is written, and only then is a calibration committed to the store."""
         error: dict[str, Any] | None = None
         try:
+            self._clock0 = self.machine.clock_s()
+            self.record.journal("start", program=self.program.name, params={
+                k: value_json(v, k) for k, v in self.program.params.items()})
             for axis in ("X", "Y", "Z"):
                 if self.machine.axes.is_locked(axis):
                     self.machine.axes.unlock(axis)
             self._block(self.program.unit.root.statements)
         except BaseException as exc:
+            shutdown.stop_raising()
             error = self._abort(exc)
-            if not isinstance(exc, Exception | KeyboardInterrupt):
+            if not isinstance(exc, Exception | KeyboardInterrupt | shutdown.Interrupted):
                 raise
+        shutdown.stop_raising()
+        return self._finish(error)
+
+    def _finish(self, error: dict[str, Any] | None) -> RunOutcome:
+        """The record first (atomically), then the calibration it names, so the store and
+        the record never disagree about whether the run completed."""
         status = "aborted" if error else "completed"
         machine_time = self.machine.clock_s() - self._clock0
-        self.record.journal("end", status=status, machine_time_s=machine_time)
+        self._journal_quietly("end", status=status, machine_time_s=machine_time)
         self.record.provenance["machine_time_s"] = machine_time
         self.record.provenance["wall_time_s"] = time.monotonic() - self._started
-        extra = {"unreported_values": self._unreported_values()} if error else None
-        result = self.record.finish(status, error=error, extra=extra)
+        try:
+            result = self._write_result(status, error)
+        except OSError as exc:
+            error = self._record_error(f"the run record cannot be written: {exc}")
+            status, result = "aborted", self._write_result_quietly("aborted", error)
+        if status == "completed" and self.pending is not None:
+            try:
+                self._commit(self.pending)
+                result = self._write_result(status, None)
+            except StoreError as exc:
+                error = self._record_error(f"the calibration was not saved: {exc}")
+                status, result = "aborted", self._write_result_quietly("aborted", error)
+            except OSError:
+                pass  # committed, and result.json already says completed
+        self.record.close()
         failed = sum(1 for c in self.record.checks if not c.passed)
         return RunOutcome(status, error, failed, result)
 
+    def _write_result(self, status: str, error: dict[str, Any] | None) -> dict[str, Any]:
+        extra = {"unreported_values": self._unreported_values()} if error else None
+        return self.record.write_result(status, error=error, extra=extra)
+
+    def _write_result_quietly(self, status: str, error: dict[str, Any]) -> dict[str, Any]:
+        """A last try at an aborted record after a failed write; what it would have said."""
+        try:
+            return self._write_result(status, error)
+        except OSError:
+            return self.record.result(status, error=error)
+
+    def _record_error(self, message: str) -> dict[str, Any]:
+        """An error of the run's end (a write, the store), placed at the line reached."""
+        span = self.current.span if self.current is not None else self.program.unit.root.span
+        error = {"message": message, "file": span.file, "line": span.line,
+                 "column": span.column, "called_from": []}
+        self._journal_quietly("abort", **error)
+        return error
+
+    def _commit(self, calibration: dict[str, Any]) -> None:
+        """Save the run's calibration, naming its run record, once that record says
+        completed; the record then gains the store's row number."""
+        assert self.store is not None
+        saved = self.store.save(self.program.name, str(self.record.out_dir), calibration,
+                                {**self.record.provenance,
+                                 "run_record": str(self.record.result_path)})
+        calibration["store"] = {"path": str(getattr(self.store, "path", "")), "id": saved.id,
+                                "saved_at": saved.saved_at}
+        self._journal_quietly("calibration_committed", id=saved.id, saved_at=saved.saved_at)
+
+    def _journal_quietly(self, event: str, **fields: Any) -> None:
+        """A journal line on the way out, where a failing disk must not stop the shutdown."""
+        with contextlib.suppress(OSError):
+            self.record.journal(event, **fields)
+
     def _abort(self, exc: BaseException) -> dict[str, Any]:
         self.machine.stop()
+        self._journal_quietly("machine_stop")
         span = self.current.span if self.current is not None else ast.NO_SPAN
         if isinstance(exc, RunError | LocatedError):
             message, span = exc.message, exc.span
@@ -190,14 +257,20 @@ class Interpreter:
             message = f"machine error: {exc}"
         elif isinstance(exc, VisionError):
             message = f"vision: {exc}"
+        elif isinstance(exc, shutdown.Interrupted):
+            message = f"interrupted by {exc.signal_name}"
         elif isinstance(exc, KeyboardInterrupt):
-            message = "interrupted by the user"
+            message = "interrupted by SIGINT"
+        elif isinstance(exc, RecordError):
+            message = f"the run record cannot be written: {exc}"
         else:
             message = f"internal error ({type(exc).__name__}: {exc}); please report it"
-            self.record.journal("internal_error", traceback=traceback.format_exc())
+            self._journal_quietly("internal_error", traceback=traceback.format_exc())
         error = {"message": message, "file": span.file, "line": span.line,
                  "column": span.column, "called_from": self._call_chain()}
-        self.record.journal("abort", **error)
+        if isinstance(exc, shutdown.Interrupted | KeyboardInterrupt):
+            error["signal"] = getattr(exc, "signal_name", "SIGINT")
+        self._journal_quietly("abort", **error)
         return error
 
     def _call_chain(self) -> list[dict[str, Any]]:
@@ -450,13 +523,7 @@ class Interpreter:
             else:
                 calibration[item.name] = value_json(value, item.name)
         if self.store is not None:
-            try:
-                saved = self.store.save(self.program.name, str(self.record.out_dir),
-                                        calibration, self.record.provenance)
-            except StoreError as exc:
-                raise RunError(str(exc), s.span) from None
-            calibration["store"] = {"path": str(getattr(self.store, "path", "")),
-                                    "id": saved.id, "saved_at": saved.saved_at}
+            self.pending = calibration  # committed once the record says completed
         self.record.calibration = calibration
         self._log("save_calibration", s.span, calibration=calibration)
 

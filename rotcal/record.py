@@ -7,6 +7,7 @@ contract of the conventions: status, values, checks, calibration, provenance.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import tempfile
@@ -124,6 +125,10 @@ class CheckEntry:
                 "passed": self.passed, "line": self.line}
 
 
+class RecordError(OSError):
+    """A file of the run record could not be written (a full disk, a removed folder)."""
+
+
 class RunRecord:
     """Everything a run leaves behind, in `out_dir`."""
 
@@ -141,15 +146,24 @@ class RunRecord:
         self._journal = open(self.out_dir / "journal.jsonl", "w", encoding="utf-8")  # noqa: SIM115
 
     def journal(self, event: str, **fields: Any) -> None:
+        """One line, flushed at once; a failed write raises RecordError."""
         entry = {"t_s": round(time.time() - self.started, 6), "event": event, **fields}
-        self._journal.write(json.dumps(entry, ensure_ascii=False, default=str) + "\n")
-        self._journal.flush()
+        line = json.dumps(entry, ensure_ascii=False, default=str) + "\n"
+        try:
+            self._journal.write(line)
+            self._journal.flush()
+        except (OSError, ValueError) as exc:  # ValueError: written after a failure closed it
+            raise RecordError(f"cannot write {self.out_dir / 'journal.jsonl'}: {exc}") from None
 
     def save_image(self, pixels: npt.NDArray[np.integer[Any]]) -> str:
         self.images += 1
         relative = f"images/capture_{self.images:04d}.png"
-        if not cv2.imwrite(str(self.out_dir / relative), pixels):
-            raise OSError(f"cannot write {self.out_dir / relative}")
+        try:
+            written = cv2.imwrite(str(self.out_dir / relative), pixels)
+        except cv2.error as exc:
+            raise RecordError(f"cannot write {self.out_dir / relative}: {exc}") from None
+        if not written:
+            raise RecordError(f"cannot write {self.out_dir / relative}")
         return relative
 
     def report(self, name: str, value: Value) -> None:
@@ -158,9 +172,13 @@ class RunRecord:
     def check(self, entry: CheckEntry) -> None:
         self.checks.append(entry)
 
-    def finish(self, status: str, *, error: Mapping[str, Any] | None = None,
+    @property
+    def result_path(self) -> Path:
+        return self.out_dir / "result.json"
+
+    def result(self, status: str, *, error: Mapping[str, Any] | None = None,
                extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
-        """Write result.json (atomically) and close the journal. Returns what was written."""
+        """What result.json says of the run as it stands."""
         self.provenance["end_time"] = _iso(time.time())
         self.provenance.setdefault("start_time", _iso(self.started))
         result: dict[str, Any] = {"status": status}
@@ -174,9 +192,24 @@ class RunRecord:
             result["budgets"] = self.budgets
         result.update(extra or {})
         result["provenance"] = self.provenance
-        write_json_atomic(self.out_dir / "result.json", result)
-        self._journal.close()
         return result
+
+    def write_result(self, status: str, *, error: Mapping[str, Any] | None = None,
+                     extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """Write result.json atomically (again, if the run's end changes what it says);
+        a failed write raises RecordError and leaves any earlier result.json whole."""
+        result = self.result(status, error=error, extra=extra)
+        try:
+            write_json_atomic(self.result_path, result)
+        except OSError as exc:
+            raise RecordError(f"cannot write {self.result_path}: {exc.strerror or exc}") from None
+        return result
+
+    def close(self) -> None:
+        """Close the journal; its lines were flushed as written, so a failing disk loses
+        none of them here."""
+        with contextlib.suppress(OSError):
+            self._journal.close()
 
 
 def _iso(t: float) -> str:

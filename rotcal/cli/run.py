@@ -148,9 +148,7 @@ def run_program(args: argparse.Namespace) -> int:
     try:
         outcome = interpreter.run()
     finally:
-        close = getattr(machine, "close", None)
-        if callable(close):
-            close()
+        _close(machine)
     if progress is not None:
         progress.done()
     _summary(outcome, out, sys.stdout)
@@ -160,6 +158,17 @@ def run_program(args: argparse.Namespace) -> int:
         print(f"rotcal run: warning: no report ({exc}); 'rotcal report {out}' retries",
               file=sys.stderr)
     return outcome.exit_code
+
+
+def _close(machine: object) -> None:
+    """Release the machine's connections; the run's record is written already, so a failure
+    here is only said."""
+    close = getattr(machine, "close", None)
+    if callable(close):
+        try:
+            close()
+        except Exception as exc:  # a driver's close is best effort
+            print(f"rotcal run: warning: closing the machine: {exc}", file=sys.stderr)
 
 
 def _summary(outcome: RunOutcome, out: Path, stream: TextIO) -> None:
