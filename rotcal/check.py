@@ -332,10 +332,9 @@ class _Checker:
             self.unknown_params[s.name] = s.span
             return
         admits = self._admitted(s, value)
-        if admits is not None and not admits.contains(value):
-            self.error(f"the default of '{s.name}', {value}, is outside its range {admits}",
-                       s.default.span)
         if s.name in self.overrides:
+            # the default is not used: a derived one (`span = W / 2 - 6.5 mm`) that a --set
+            # of W took out of range may be replaced by a --set of its own
             text = self.overrides.pop(s.name)
             given = self._override(s.name, text, value)
             if given is not None and admits is not None and not admits.contains(given):
@@ -343,6 +342,9 @@ class _Checker:
                            ast.Span(file="--set", line=1, column=1))
             elif given is not None:
                 value = given
+        elif admits is not None and not admits.contains(value):
+            self.error(f"the default of '{s.name}', {value}, is outside its range {admits}",
+                       s.default.span)
         self.params[s.name] = value
         self.param_spans[s.name] = s.span
 

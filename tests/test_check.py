@@ -4,7 +4,8 @@ Random valid programs pass values through a chain of procedures (through an incl
 branch on a reading, and check the result. One unit or one field is then spoilt at a random
 place. Every spoilt program must be refused by the checker or abort at run time; none may
 complete with its checks passed. The unspoilt program is the control: it must check clean
-and pass, or the property would hold vacuously.
+and pass, or the property would hold vacuously. And parameter ranges: only the value in use
+is held to its range.
 """
 
 from __future__ import annotations
@@ -135,3 +136,28 @@ def test_one_spoilt_unit_or_field_never_passes(program: Program, data: st.DataOb
         spoil = data.draw(st.integers(0, 2), label="spoil")
         files = program.files(spoilt, spoil)
         assert _outcome(tmp, *files) in ("refused", "aborted"), files
+
+
+_DERIVED = ('program "derived"\n'
+            'param W = 40 mm "block width" within (0 mm, 200 mm)\n'
+            'param span = W / 2 - 6.5 mm "half the focus points\' distance" within (0 mm, 100 mm)\n'
+            'report span\n')
+
+
+def _range_errors(tmp: Path, overrides: dict[str, str]) -> list[str]:
+    path = tmp / "derived.mprog"
+    path.write_text(_DERIVED, encoding="utf-8")
+    loaded = load_program(path, path.name)
+    assert loaded.unit is not None
+    return [d.message for d in check(loaded.unit, overrides).errors]
+
+
+def test_only_the_value_in_use_is_held_to_its_range(tmp_path: Path) -> None:
+    """A --set of W takes span's derived default out of range: refused, naming the default;
+    a --set of span as well replaces it, and the default no longer counts."""
+    assert _range_errors(tmp_path, {}) == []
+    assert _range_errors(tmp_path, {"W": "10mm"}) == [
+        "the default of 'span', -1.5 mm, is outside its range (0 mm, 100 mm)"]
+    assert _range_errors(tmp_path, {"W": "10mm", "span": "2mm"}) == []
+    assert _range_errors(tmp_path, {"W": "10mm", "span": "0mm"}) == [
+        "--set span=0mm: 'span' admits (0 mm, 100 mm), not 0 mm"]
