@@ -1,5 +1,5 @@
 import sys
 
-from rotcal.cli import main
+from rotcal.cli import console
 
-sys.exit(main())
+sys.exit(console())

@@ -1,6 +1,6 @@
 """One way for a run to end when the process is told to stop: SIGINT, SIGTERM or SIGHUP.
 
-While the handlers are installed (`handling_signals()`, done by the command line), the first
+While the handlers are installed (by the command line), the first
 of these signals raises `Interrupted` in the main thread, wherever the run is: the
 interpreter then stops the machine and writes its record as aborted, naming the signal. From
 that moment, and once a run writes its record and commits its calibration
@@ -14,7 +14,7 @@ import signal
 from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
-from typing import ClassVar
+from typing import Any, ClassVar
 
 SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP")
                 if hasattr(signal, name))
@@ -42,16 +42,21 @@ def _handler(signum: int, frame: FrameType | None) -> None:
         raise Interrupted(name)
 
 
-@contextmanager
-def handling_signals() -> Iterator[None]:
-    """Install the handlers for the duration (the previous ones are restored after). A
-    signal the process was started with ignored (`nohup`, a background job's SIGINT) stays
-    ignored."""
+def install_signal_handlers() -> dict[int, Any]:
+    """Install the handlers; returns the ones they replace. A signal the process was started
+    with ignored (`nohup`, a background job's SIGINT) stays ignored."""
     previous = {s: signal.getsignal(s) for s in SIGNALS}
     _State.raising, _State.noted = True, []
     for s, handler in previous.items():
         if handler is not signal.SIG_IGN:
             signal.signal(s, _handler)
+    return previous
+
+
+@contextmanager
+def handling_signals() -> Iterator[None]:
+    """The handlers for the duration; the previous ones are restored after."""
+    previous = install_signal_handlers()
     try:
         yield
     finally:

@@ -10,7 +10,12 @@ import argparse
 import importlib
 import sys
 
-from rotcal.shutdown import Interrupted, handling_signals
+from rotcal.shutdown import (
+    Interrupted,
+    handling_signals,
+    install_signal_handlers,
+    stop_raising,
+)
 
 SUBCOMMANDS = ("check", "run", "report", "edge", "focus", "sim")
 
@@ -33,21 +38,36 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run one command. SIGINT, SIGTERM and SIGHUP take one path from the first moment: a
-    run stops its machine and keeps its record (exit 3); before a run starts, or in another
-    command, the process says so and exits 130, never with a traceback."""
+    """Run one command in this process (tests, scripts): the signal handlers are restored
+    when it returns."""
     with handling_signals():
-        command = "rotcal"
-        try:
-            args = build_parser().parse_args(argv)
-            command = f"rotcal {args.command}"
-            status: int = args.func(args)
-        except (Interrupted, KeyboardInterrupt) as exc:
-            name = exc.signal_name if isinstance(exc, Interrupted) else "SIGINT"
-            print(f"{command}: interrupted by {name}", file=sys.stderr)
-            return 130
-        except Exception as exc:  # a bug: say so plainly, without a traceback
-            print(f"{command}: internal error ({type(exc).__name__}: {exc}); please "
-                  "report it with the command and its input", file=sys.stderr)
-            return 70
+        return _command(argv)
+
+
+def console() -> int:
+    """The `rotcal` command and `python -m rotcal`: the handlers stay until the process
+    ends, so a signal in its last moments is noted, never a traceback or a kill."""
+    install_signal_handlers()
+    status = _command(None)
+    stop_raising()
+    return status
+
+
+def _command(argv: list[str] | None) -> int:
+    """SIGINT, SIGTERM and SIGHUP take one path from the first moment: a run stops its
+    machine and keeps its record (exit 3); before a run starts, or in another command, the
+    process says so and exits 130, never with a traceback."""
+    command = "rotcal"
+    try:
+        args = build_parser().parse_args(argv)
+        command = f"rotcal {args.command}"
+        status: int = args.func(args)
+    except (Interrupted, KeyboardInterrupt) as exc:
+        name = exc.signal_name if isinstance(exc, Interrupted) else "SIGINT"
+        print(f"{command}: interrupted by {name}", file=sys.stderr)
+        return 130
+    except Exception as exc:  # a bug: say so plainly, without a traceback
+        print(f"{command}: internal error ({type(exc).__name__}: {exc}); please "
+              "report it with the command and its input", file=sys.stderr)
+        return 70
     return status
