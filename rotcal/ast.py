@@ -266,20 +266,35 @@ class If(Stmt):
     orelse: tuple[Stmt, ...] | None = None
 
 
+class ReportItem(Node):
+    """`NAME [± UNCERTAINTY] ["description"]` in a `report`: the uncertainty is an expanded
+    uncertainty (a quantity) or a budget (its U and k)."""
+
+    name: str
+    uncertainty: Expr | None = None
+    description: str | None = None
+
+
 class Report(Stmt):
-    names: tuple[str, ...]
+    items: tuple[ReportItem, ...]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(item.name for item in self.items)
 
 
 class CheckWithin(Stmt):
     name: str
     nominal: Expr
     tolerance: Expr
+    guard: Expr | None = None  # `guard U`: ISO 14253-1 acceptance, the zone narrowed by U
 
 
 class CheckBetween(Stmt):
     name: str
     low: Expr
     high: Expr
+    guard: Expr | None = None
 
 
 class Assert(Stmt):

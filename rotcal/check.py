@@ -571,8 +571,18 @@ def _check_if(c: _Checker, s: ast.If, env: Env) -> None:
 
 
 def _check_report(c: _Checker, s: ast.Report, env: Env) -> None:
-    for name in s.names:
-        c.use(name, s.span, env)
+    for item in s.items:
+        ty = c.use(item.name, item.span, env)
+        if item.uncertainty is None:
+            continue
+        if isinstance(ty, t.ListT):
+            ty = ty.item
+        if isinstance(ty, t.QuantityT | t.VectorT | t.Unknown):
+            dim = None if isinstance(ty, t.Unknown) else ty.dim
+            _check_expanded(c, item.uncertainty, env, item.name, dim, "uncertainty")
+        else:
+            c.error(f"only a quantity carries an uncertainty; '{item.name}' is "
+                    f"{ty.describe()}", item.uncertainty.span)
 
 
 def _named_quantity(c: _Checker, name: str, span: ast.Span, env: Env) -> Dimension | None:
@@ -610,6 +620,8 @@ def _check_within(c: _Checker, s: ast.CheckWithin, env: Env) -> None:
     tolerance = _constant(c, s.tolerance)
     if tolerance is not None and tolerance.value < 0:
         c.error(f"a tolerance must be positive, not {tolerance}", s.tolerance.span)
+    if s.guard is not None:
+        _check_expanded(c, s.guard, env, s.name, _checked_dim(s.name, env), "guard band")
 
 
 def _check_between(c: _Checker, s: ast.CheckBetween, env: Env) -> None:
@@ -617,6 +629,35 @@ def _check_between(c: _Checker, s: ast.CheckBetween, env: Env) -> None:
     low, high = _constant(c, s.low), _constant(c, s.high)
     if low is not None and high is not None and low.dim == high.dim and low.value > high.value:
         c.error(f"the low limit {low} is above the high limit {high}", s.low.span)
+    if s.guard is not None:
+        _check_expanded(c, s.guard, env, s.name, _checked_dim(s.name, env), "guard band")
+
+
+def _checked_dim(name: str, env: Env) -> Dimension | None:
+    """The dimension of the value a check names, if known (read without marking a use)."""
+    symbol = env.symbols.get(name)
+    ty = symbol.type if symbol is not None else t.UNKNOWN
+    return ty.dim if isinstance(ty, t.QuantityT) else None
+
+
+def _check_expanded(c: _Checker, expr: ast.Expr, env: Env, name: str, dim: Dimension | None,
+                    noun: str) -> None:
+    """A guard band or a reported uncertainty: a quantity of `name`'s dimension, or a budget
+    (whose U it takes), and not negative."""
+    ty = c.type_of(expr, env)
+    if isinstance(ty, t.RecordT) and ty.kind == "budget":
+        ty = ty.field("U") or t.UNKNOWN
+    article = "an" if noun[0] in "aeiou" else "a"
+    if isinstance(ty, t.QuantityT):
+        if dim is not None and ty.dim is not None and ty.dim != dim:
+            c.error(f"'{name}' is {t.QuantityT(dim).describe()} but its {noun} is "
+                    f"{ty.describe()}", expr.span)
+    elif not isinstance(ty, t.Unknown):
+        c.error(f"{article} {noun} must be a quantity or a budget, not {ty.describe()}",
+                expr.span)
+    value = _constant(c, expr)
+    if value is not None and value.value < 0:
+        c.error(f"{article} {noun} cannot be negative ({value})", expr.span)
 
 
 def _check_assert(c: _Checker, s: ast.Assert, env: Env) -> None:

@@ -21,7 +21,17 @@ from rotcal import ast, uncertainty
 from rotcal.check import CheckedProgram
 from rotcal.evaluate import Evaluator, LocatedError
 from rotcal.machine import Frame, Machine, MachineError
-from rotcal.record import CheckEntry, RunRecord, budget_table, shown_unit, value_json
+from rotcal.record import (
+    GUARDED_ACCEPTANCE,
+    SIMPLE_ACCEPTANCE,
+    CheckEntry,
+    RunRecord,
+    budget_table,
+    decide,
+    shown_unit,
+    uncertainty_json,
+    value_json,
+)
 from rotcal.store import CalibrationStore, StoreError
 from rotcal.units import (
     ANGLE,
@@ -58,6 +68,7 @@ from rotcal.vision.types import (
     VisionError,
 )
 from rotcal.vision.types import Region as PixelRegion
+from rotcal.written import written_unit
 
 MAX_CALL_DEPTH = 64
 MAX_SEEK_STEPS = 10_000
@@ -138,6 +149,10 @@ class Interpreter:
         self.last_image: str | None = None  # where the last frame was saved, if it was
         self.current: ast.Stmt | None = None
         self.evaluate = Evaluator(self._lookup, self)
+        self._param_defaults = {s.name: s.default for p in program.unit.programs()
+                                for s in p.statements if isinstance(s, ast.Param)}
+        self._nominal_pixel_reads: list[tuple[ast.Span, float]] = []  # camera_pixel_size()
+        self._pixel_calibrations: list[int] = []  # stored calibrations holding a pixel size
         self._started = time.monotonic()
         self._clock0 = 0.0
         self._handlers: dict[type[Any], Callable[[Any], None]] = {
@@ -172,6 +187,7 @@ class Interpreter:
         self.record.journal("end", status=status, machine_time_s=machine_time)
         self.record.provenance["machine_time_s"] = machine_time
         self.record.provenance["wall_time_s"] = time.monotonic() - self._started
+        self._flag_nominal_pixel_size()
         result = self.record.finish(status, error=error)
         failed = sum(1 for c in self.record.checks if not c.passed)
         return RunOutcome(status, error, failed, result)
@@ -344,28 +360,87 @@ class Interpreter:
             self._block(s.orelse)
 
     def _report(self, s: ast.Report) -> None:
-        for name in s.names:
-            value = self._lookup(ast.Name(id=name, span=s.span))
-            self.record.report(name, value)
-            self._log("report", s.span, name=name,
-                                **self.record.values[name])
+        for item in s.items:
+            value = self._lookup(ast.Name(id=item.name, span=item.span))
+            uncertainty = (None if item.uncertainty is None
+                           else self._reported_uncertainty(item, value))
+            self.record.report(item.name, value, item.description, uncertainty)
+            self._log("report", s.span, name=item.name, **self.record.values[item.name])
 
-    def _record_check(self, s: ast.Stmt, name: str, nominal: Quantity | None, low: Quantity,
-                      high: Quantity) -> None:
+    def _reported_uncertainty(self, item: ast.ReportItem, value: Value) -> dict[str, Any]:
+        assert item.uncertainty is not None
+        items = value if isinstance(value, tuple) else (value,)
+        dims = {v.dim for v in items if isinstance(v, Quantity | Vector)}
+        if len(dims) != 1 or not all(isinstance(v, Quantity | Vector) for v in items):
+            raise RunError(f"only a quantity carries an uncertainty; '{item.name}' is "
+                           f"{kind_of(value)}", item.uncertainty.span)
+        expanded, k, budget = self._expanded(item.uncertainty, dims.pop(), item.name,
+                                             "uncertainty")
+        return uncertainty_json(expanded, k, budget, item.name,
+                                self._written_unit(item.uncertainty))
+
+    def _expanded(self, expr: ast.Expr, dim: Dimension, name: str,
+                  noun: str) -> tuple[Quantity, float | None, str | None]:
+        """A reported uncertainty or a guard band: a quantity of `name`'s dimension, or a
+        budget (`length_um`, or its `length_um.U`) whose U and k it takes; never negative."""
+        budget = self._budget_named(expr)
+        value = self.evaluate(expr) if budget is None else budget[1]
+        k = None
+        if isinstance(value, Record) and value.kind == "budget":
+            k_value = value.fields.get("k")
+            k = k_value.value if isinstance(k_value, Quantity) else None
+            value = value.fields["U"]
+        article = "an" if noun[0] in "aeiou" else "a"
+        if not isinstance(value, Quantity):
+            raise RunError(f"{article} {noun} must be a quantity or a budget, not "
+                           f"{kind_of(value)}", expr.span)
+        if value.dim != dim:
+            raise RunError(f"'{name}' is {kind_of(Quantity(0.0, dim))} but its {noun} is "
+                           f"{kind_of(value)}", expr.span)
+        if value.value < 0:
+            raise RunError(f"{article} {noun} cannot be negative ({value})", expr.span)
+        return value, k, None if budget is None else budget[0]
+
+    def _budget_named(self, expr: ast.Expr) -> tuple[str, Record] | None:
+        """The budget `expr` names (`length_um`) or takes the U of (`length_um.U`)."""
+        name = expr.target if isinstance(expr, ast.Attribute) and expr.name == "U" else expr
+        if not isinstance(name, ast.Name) or name.id not in self.scopes[-1].variables:
+            return None
+        value = self.scopes[-1].variables[name.id]
+        if not (isinstance(value, Record) and value.kind == "budget"):
+            return None
+        return name.id, value
+
+    def _written_unit(self, expr: ast.Expr) -> str | None:
+        """The unit `expr`'s figures are written in (rotcal.written); a name is a parameter
+        unless a variable of this scope has it."""
+        local = self.scopes[-1].variables
+        return written_unit(expr, lambda n: None if n in local else self._param_defaults.get(n))
+
+    def _record_check(self, s: ast.CheckWithin | ast.CheckBetween, nominal: Quantity | None,
+                      low: Quantity, high: Quantity, written: str | None) -> None:
+        """Decide a check and record it, its figures in the unit of the name's suffix, else
+        `written` (the unit its tolerance or limits are written in)."""
+        name = s.name
         value = quantity(self._lookup(ast.Name(id=name, span=s.span)), f"'{name}'")
         for bound in (low, high, *([nominal] if nominal else [])):
             if bound.dim != value.dim:
                 raise RunError(f"'{name}' is {kind_of(value)} but a limit is {kind_of(bound)}",
                                s.span)
-        unit, factor = shown_unit(name, value.dim)
+        guard = (None if s.guard is None
+                 else self._expanded(s.guard, value.dim, name, "guard band")[0])
+        passed, verdict = decide(value.value, low.value, high.value,
+                                 None if guard is None else guard.value)
+        unit, factor = shown_unit(name, value.dim, written)
 
         def show(q: Quantity) -> float:
             return q.value / factor
 
         entry = CheckEntry(
             name=name, value=show(value), nominal=None if nominal is None else show(nominal),
-            lower=show(low), upper=show(high), unit=unit,
-            passed=low.value <= value.value <= high.value, line=s.span.line)
+            lower=show(low), upper=show(high), unit=unit, passed=passed, line=s.span.line,
+            rule=SIMPLE_ACCEPTANCE if guard is None else GUARDED_ACCEPTANCE,
+            guard=None if guard is None else show(guard), verdict=verdict)
         self.record.check(entry)
         self._log("check", s.span, **{k: v for k, v in entry.to_json().items() if k != "line"})
 
@@ -376,12 +451,14 @@ class Interpreter:
             raise RunError(f"a tolerance cannot be negative ({tolerance})", s.tolerance.span)
         low = Quantity(nominal.value - tolerance.value, nominal.dim)
         high = Quantity(nominal.value + tolerance.value, nominal.dim)
-        self._record_check(s, s.name, nominal, low, high)
+        written = self._written_unit(s.tolerance) or self._written_unit(s.nominal)
+        self._record_check(s, nominal, low, high, written)
 
     def _check_between(self, s: ast.CheckBetween) -> None:
         low = self.evaluate.quantity(s.low, "a lower limit")
         high = self.evaluate.quantity(s.high, "an upper limit")
-        self._record_check(s, s.name, None, low, high)
+        self._record_check(s, None, low, high,
+                           self._written_unit(s.low) or self._written_unit(s.high))
 
     def _assert(self, s: ast.Assert) -> None:
         if not truth(self.evaluate(s.condition), "an assertion"):
@@ -463,7 +540,10 @@ class Interpreter:
         """The functions that read the run's context (builtins.RUNTIME_FUNCTIONS)."""
         if node.func == "camera_pixel_size":
             # the camera's nominal (data-sheet) pixel size in object space, mm/px
-            return Quantity(self.machine.camera.pixel_size_mm, LENGTH / PIXEL)
+            nominal = self.machine.camera.pixel_size_mm
+            self._nominal_pixel_reads.append((node.span, nominal))
+            self._log("nominal_pixel_size", node.span, value=nominal, unit="mm/px")
+            return Quantity(nominal, LENGTH / PIXEL)
         if self.store is None:
             raise RunError("no calibration store is configured for this run", node.span)
         if node.func == "has_calibration":
@@ -491,10 +571,26 @@ class Interpreter:
             raise RunError(str(exc), node.span) from None
         self._log("use_calibration", node.span, id=stored.id,
                             program=stored.program, saved_at=stored.saved_at)
-        self.record.provenance.setdefault("calibrations_used", []).append(
-            {"id": stored.id, "program": stored.program, "saved_at": stored.saved_at,
-             "run_dir": stored.run_dir})
-        return calibration_value(stored.id, stored.calibration, node.span)
+        used = self.record.provenance.setdefault("calibrations_used", [])
+        if all(u["id"] != stored.id for u in used):
+            used.append({"id": stored.id, "program": stored.program,
+                         "saved_at": stored.saved_at, "run_dir": stored.run_dir,
+                         "values": dict(stored.calibration)})
+        value = calibration_value(stored.id, stored.calibration, node.span)
+        if any(isinstance(v, Quantity) and v.dim == LENGTH / PIXEL
+               for v in value.fields.values()):
+            self._pixel_calibrations.append(stored.id)
+        return value
+
+    def _flag_nominal_pixel_size(self) -> None:
+        """Say in the record when the run read the camera's nominal pixel size and no
+        stored calibration holding a pixel size (a value in mm/px): its lengths measured in
+        pixels then rest on the data sheet's figure, not a calibrated one."""
+        if not self._nominal_pixel_reads or self._pixel_calibrations:
+            return
+        places = dict.fromkeys(f"{span.file}:{span.line}" for span, _ in self._nominal_pixel_reads)
+        self.record.provenance["nominal_pixel_size"] = {
+            "value": self._nominal_pixel_reads[-1][1], "unit": "mm/px", "read_at": list(places)}
 
     # ------------------------------------------------------------ machine expressions
     def reading(self, node: ast.Reading) -> Value:

@@ -21,16 +21,35 @@ import numpy as np
 import numpy.typing as npt
 
 from rotcal.uncertainty import Combined, Component, MonteCarlo
-from rotcal.units import Dimension, Quantity, display_unit, lookup_unit, suffix_unit
+from rotcal.units import (
+    Dimension,
+    DimensionError,
+    Quantity,
+    display_unit,
+    lookup_unit,
+    suffix_unit,
+)
 from rotcal.values import Record, Region, Value, Vector
 
 
-def shown_unit(name: str | None, dim: Dimension) -> tuple[str, float]:
-    """The unit a value named `name` is shown in and that unit's size in base units."""
-    unit = suffix_unit(name) if name else None
-    if unit is not None and lookup_unit(unit).dimension == dim:
-        return ("µm" if unit == "um" else unit), lookup_unit(unit).factor
+def shown_unit(name: str | None, dim: Dimension, written: str | None = None) -> tuple[str, float]:
+    """The unit a value named `name` is shown in and that unit's size in base units.
+
+    The name's unit suffix decides (`gap_um`); else `written`, the unit the program wrote
+    the figures in (a check's tolerance: `± 10 um`); else the dimension's display unit. A
+    unit of another dimension than the value's is passed over.
+    """
+    for unit in (suffix_unit(name) if name else None, written):
+        if unit is not None and _unit_dimension(unit) == dim:
+            return unit.replace("μ", "µ").replace("um", "µm"), lookup_unit(unit).factor
     return display_unit(dim), dim.display_factor()
+
+
+def _unit_dimension(unit: str) -> Dimension | None:
+    try:
+        return lookup_unit(unit).dimension
+    except DimensionError:
+        return None
 
 
 def value_json(value: Value, name: str | None = None) -> dict[str, Any]:
@@ -96,6 +115,29 @@ def budget_table(name: str, description: str | None, components: Sequence[Compon
     return table
 
 
+SIMPLE_ACCEPTANCE = "simple acceptance"
+GUARDED_ACCEPTANCE = "guarded acceptance"
+
+
+def decide(value: float, lower: float, upper: float, guard: float | None) -> tuple[bool, str]:
+    """A check's decision (passed, verdict), after ISO 14253-1 and JCGM 106.
+
+    Simple acceptance (no guard): the value passes when it lies within its limits, the
+    uncertainty of measurement left aside. Guarded acceptance by U: the value conforms when
+    value ± U lies within the limits; when value ± U lies wholly outside them it does not
+    conform; between, within U of a limit on either side, neither is proven, and the check
+    is not passed (a supplier must prove conformance).
+    """
+    if guard is None:
+        inside = lower <= value <= upper
+        return inside, "pass" if inside else "fail"
+    if lower + guard <= value <= upper - guard:
+        return True, "conforms"
+    if lower - guard <= value <= upper + guard:
+        return False, "not proven"
+    return False, "does not conform"
+
+
 @dataclass
 class CheckEntry:
     name: str
@@ -106,11 +148,26 @@ class CheckEntry:
     unit: str
     passed: bool
     line: int
+    rule: str  # SIMPLE_ACCEPTANCE or GUARDED_ACCEPTANCE
+    guard: float | None  # the guard band U, in `unit`, for guarded acceptance
+    verdict: str  # what `decide` says
 
     def to_json(self) -> dict[str, Any]:
         return {"name": self.name, "value": self.value, "nominal": self.nominal,
                 "lower": self.lower, "upper": self.upper, "unit": self.unit,
-                "passed": self.passed, "line": self.line}
+                "passed": self.passed, "rule": self.rule, "guard": self.guard,
+                "verdict": self.verdict, "line": self.line}
+
+
+def uncertainty_json(expanded: Quantity, k: float | None, budget: str | None, name: str,
+                     written: str | None) -> dict[str, Any]:
+    """A reported value's expanded uncertainty U as the record holds it, with its coverage
+    factor k (None when the program gave U as a plain quantity, so k is not known) and the
+    budget it came from. Shown in the unit it was written in (`± length_um`: µm), else the
+    value's own."""
+    unit, factor = (shown_unit(None, expanded.dim, written) if written is not None
+                    else shown_unit(name, expanded.dim))
+    return {"U": expanded.value / factor, "k": k, "unit": unit, "budget": budget}
 
 
 class RunRecord:
@@ -141,8 +198,11 @@ class RunRecord:
             raise OSError(f"cannot write {self.out_dir / relative}")
         return relative
 
-    def report(self, name: str, value: Value) -> None:
-        self.values[name] = value_json(value, name)
+    def report(self, name: str, value: Value, description: str | None = None,
+               uncertainty: Mapping[str, Any] | None = None) -> None:
+        """A reported value, its description and its uncertainty (None: none was stated)."""
+        self.values[name] = {**value_json(value, name), "description": description,
+                             "uncertainty": None if uncertainty is None else dict(uncertainty)}
 
     def check(self, entry: CheckEntry) -> None:
         self.checks.append(entry)

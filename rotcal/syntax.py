@@ -745,15 +745,26 @@ class _ToAst(Transformer[Token, Any]):
     # --- results
     def report(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return _new(ast.Report, names=c[0], span=span)
+        return _new(ast.Report, items=tuple(c), span=span)
+
+    def report_item(self, children: list[Any]) -> ast.ReportItem:
+        span, c = _split(children)  # NAME, then ± and the uncertainty, then the description
+        description = None if c[3] is None else _unquote(c[3])
+        return _new(ast.ReportItem, name=_text(c[0]), uncertainty=c[2],
+                    description=description, span=span)
 
     def check_within(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return _new(ast.CheckWithin, name=_text(c[0]), nominal=c[1], tolerance=c[3], span=span)
+        return _new(ast.CheckWithin, name=_text(c[0]), nominal=c[1], tolerance=c[3],
+                    guard=c[4], span=span)
 
     def check_between(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)
-        return _new(ast.CheckBetween, name=_text(c[0]), low=c[1], high=c[2], span=span)
+        return _new(ast.CheckBetween, name=_text(c[0]), low=c[1], high=c[2], guard=c[3],
+                    span=span)
+
+    def guard(self, children: list[Any]) -> ast.Expr:
+        return _split(children)[1][0]  # type: ignore[no-any-return]
 
     def assert_stmt(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)

@@ -185,6 +185,17 @@ def _budget(s: ast.Budget, d: int) -> list[str]:
     return [*lines, *_line(d, "end")]
 
 
+def _report_item(item: ast.ReportItem) -> str:
+    text = item.name
+    if item.uncertainty is not None:
+        text += f" ± {_at(item.uncertainty, _SUM)}"
+    return text if item.description is None else f"{text} {_string(item.description)}"
+
+
+def _guard(guard: ast.Expr | None) -> str:
+    return "" if guard is None else f" guard {_at(guard, _SUM)}"
+
+
 def _move(s: ast.Move, d: int) -> list[str]:
     targets = ", ".join(f"{t.axis} {t.mode} {_expr(t.value)}" for t in s.targets)
     return _line(d, f"move {targets}")
@@ -211,11 +222,13 @@ _STMT_HANDLERS: dict[type[Any], Callable[[Any, int], list[str]]] = {
         f"repeat {_expr(s.count)}" + ("" if s.var is None else f" as {s.var}"), s.body, d),
     ast.For: lambda s, d: _body(f"for {s.var} in {_expr(s.iterable)}", s.body, d),
     ast.If: _if,
-    ast.Report: lambda s, d: _line(d, f"report {', '.join(s.names)}"),
+    ast.Report: lambda s, d: _line(d, "report " + ", ".join(_report_item(i) for i in s.items)),
     ast.CheckWithin: lambda s, d: _line(
-        d, f"check {s.name} within {_at(s.nominal, _SUM)} ± {_at(s.tolerance, _SUM)}"),
+        d, f"check {s.name} within {_at(s.nominal, _SUM)} ± {_at(s.tolerance, _SUM)}"
+           f"{_guard(s.guard)}"),
     ast.CheckBetween: lambda s, d: _line(
-        d, f"check {s.name} between {_at(s.low, _SUM)} and {_at(s.high, _SUM)}"),
+        d, f"check {s.name} between {_at(s.low, _SUM)} and {_at(s.high, _SUM)}"
+           f"{_guard(s.guard)}"),
     ast.Assert: lambda s, d: _line(d, f"assert {_expr(s.condition)} {_string(s.message)}"),
     ast.SaveCalibration: lambda s, d: _line(
         d, "save calibration " + ", ".join(f"{i.name} {_expr(i.value)}" for i in s.items)),

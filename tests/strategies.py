@@ -82,11 +82,13 @@ simple_statements = st.one_of(
     st.builds(lambda v: ast.ExprStmt(value=v), st.one_of(focus, seek, st.builds(
         lambda f, a: ast.Call(func=f, args=tuple(a)), names,
         st.lists(expressions, max_size=2)))),
-    st.builds(lambda n: ast.Report(names=tuple(n)), st.lists(names, min_size=1, max_size=3)),
-    st.builds(lambda n, a, b: ast.CheckWithin(name=n, nominal=a, tolerance=b), names,
-              expressions, expressions),
-    st.builds(lambda n, a, b: ast.CheckBetween(name=n, low=a, high=b), names, expressions,
-              expressions),
+    st.builds(lambda items: ast.Report(items=tuple(items)), st.lists(
+        st.builds(lambda n, u, d: ast.ReportItem(name=n, uncertainty=u, description=d), names,
+                  st.none() | expressions, st.none() | strings), min_size=1, max_size=3)),
+    st.builds(lambda n, a, b, g: ast.CheckWithin(name=n, nominal=a, tolerance=b, guard=g),
+              names, expressions, expressions, st.none() | expressions),
+    st.builds(lambda n, a, b, g: ast.CheckBetween(name=n, low=a, high=b, guard=g), names,
+              expressions, expressions, st.none() | expressions),
     st.builds(lambda c, m: ast.Assert(condition=c, message=m), expressions, strings),
     st.builds(lambda items: ast.SaveCalibration(items=tuple(items)), st.lists(
         st.builds(lambda n, v: ast.SaveItem(name=n, value=v), names, expressions),

@@ -11,9 +11,17 @@ from hypothesis import settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
 
+from rotcal.check import check
+from rotcal.loader import load_program
+from rotcal.store import SqliteStore
 from rotcal.vision import Region
 from tests.fakes import FakeMachine, FakeVision
-from tests.helpers import journal, result_json, run_text
+from tests.helpers import journal, result_json, run_text, write
+
+
+def _shown(entry: dict[str, object]) -> dict[str, object]:
+    """A reported value's figure and unit (its description and uncertainty left out)."""
+    return {"value": entry["value"], "unit": entry["unit"]}
 
 
 def test_values_units_and_report(tmp_path: Path) -> None:
@@ -35,11 +43,11 @@ report a, m, s_um, v, n, ok
 """)
     assert outcome.status == "completed" and outcome.exit_code == 0
     values = outcome.result["values"]
-    assert values["a"] == {"value": pytest.approx(0.0046), "unit": "mm"}
+    assert _shown(values["a"]) == {"value": pytest.approx(0.0046), "unit": "mm"}
     assert values["m"]["value"] == pytest.approx(20.001)
-    assert values["s_um"] == {"value": pytest.approx(1.0), "unit": "µm"}
-    assert values["v"] == {"value": [2.0, 4.0, 6.0], "unit": "mm"}
-    assert values["ok"] == {"value": True, "unit": None}
+    assert _shown(values["s_um"]) == {"value": pytest.approx(1.0), "unit": "µm"}
+    assert _shown(values["v"]) == {"value": [2.0, 4.0, 6.0], "unit": "mm"}
+    assert _shown(values["ok"]) == {"value": True, "unit": None}
 
 
 def test_procedures_if_for(tmp_path: Path) -> None:
@@ -64,7 +72,7 @@ h = half(1 mm, 2 mm)
 report total, h
 """)
     assert outcome.result["values"]["total"]["value"] == 0
-    assert outcome.result["values"]["h"] == {"value": 1.5, "unit": "mm"}
+    assert _shown(outcome.result["values"]["h"]) == {"value": 1.5, "unit": "mm"}
 
 
 def test_checks_are_recorded_and_failing_gives_exit_4(tmp_path: Path) -> None:
@@ -75,8 +83,132 @@ check length between 79.99 mm and 80.003 mm
 """)
     checks = outcome.result["checks"]
     assert [c["passed"] for c in checks] == [True, False]
-    assert checks[0]["lower"] == pytest.approx(79.99) and checks[0]["unit"] == "mm"
+    assert [c["verdict"] for c in checks] == ["pass", "fail"]
+    assert {c["rule"] for c in checks} == {"simple acceptance"}
+    # shown in the tolerance's unit (µm), the second in its limits' (mm)
+    assert checks[0]["lower"] == pytest.approx(79990) and checks[0]["unit"] == "µm"
+    assert checks[1]["upper"] == pytest.approx(80.003) and checks[1]["unit"] == "mm"
     assert outcome.exit_code == 4
+
+
+def test_a_reported_value_carries_its_description_and_uncertainty(tmp_path: Path) -> None:
+    outcome, _ = run_text(tmp_path, """\
+length = 80.0021 mm
+again = length
+gap = 3 mm
+budget length_um "one length"
+    gauge = type B normal 4 um
+    coverage 2
+end
+report length ± length_um "the block's length", gap ± 0.5 um, length_um
+report gap "the gap, unstated", again ± length_um.U
+""")
+    values = outcome.result["values"]
+    length = values["length"]
+    assert length["description"] == "the block's length"
+    # from a budget: its U (normal half-width 4 µm is u = 2 µm, U = 4 µm) and k, in µm
+    assert length["uncertainty"] == {"U": pytest.approx(4.0), "k": 2.0, "unit": "µm",
+                                     "budget": "length_um"}
+    assert values["again"]["uncertainty"]["k"] == 2.0  # `length_um.U` is the budget's U too
+    assert values["length_um"]["uncertainty"] is None and values["length_um"][
+        "description"] is None
+    # reported twice, the gap keeps the last: no uncertainty stated then
+    assert values["gap"]["uncertainty"] is None
+    assert values["gap"]["description"] == "the gap, unstated"
+    first_gap = next(e for e in journal(tmp_path) if e["event"] == "report"
+                     and e["name"] == "gap")
+    # a plain quantity: k not known; shown in the unit it is written in
+    assert first_gap["uncertainty"] == {"U": pytest.approx(0.5), "k": None, "unit": "µm",
+                                        "budget": None}
+
+
+def test_guarded_acceptance_decides_after_iso_14253_1(tmp_path: Path) -> None:
+    outcome, _ = run_text(tmp_path, """\
+U = 2 um
+inside = 80.006 mm
+near_inside = 80.009 mm
+near_outside = 80.011 mm
+outside = 80.013 mm
+check inside within 80 mm ± 10 um guard U
+check near_inside within 80 mm ± 10 um guard U
+check near_outside between 79.99 mm and 80.01 mm guard U
+check outside within 80 mm ± 10 um guard U
+check near_inside within 80 mm ± 10 um
+""")
+    checks = outcome.result["checks"]
+    assert [(c["passed"], c["verdict"]) for c in checks] == [
+        (True, "conforms"), (False, "not proven"), (False, "not proven"),
+        (False, "does not conform"), (True, "pass")]
+    assert [c["rule"] for c in checks] == ["guarded acceptance"] * 4 + ["simple acceptance"]
+    assert checks[0]["guard"] == pytest.approx(2.0) and checks[0]["unit"] == "µm"
+    assert checks[2]["guard"] == pytest.approx(0.002) and checks[2]["unit"] == "mm"
+    assert checks[4]["guard"] is None
+    assert outcome.exit_code == 4
+
+
+def test_a_guard_band_of_another_unit_or_negative_aborts_at_run_time(tmp_path: Path) -> None:
+    store = SqliteStore(tmp_path / "cal.sqlite")
+    run_text(tmp_path / "a", 'program "spread"\nsave calibration spread_deg 2 deg\n',
+             store=store)
+    # a stored calibration's fields are known only at run time
+    outcome, _ = run_text(tmp_path / "b", """\
+gap = 3 mm
+check gap within 3 mm ± 10 um guard calibration().spread_deg
+""", store=store)
+    assert outcome.exit_code == 3 and outcome.error is not None
+    assert outcome.error["line"] == 2 and outcome.error["column"] == 37
+    assert outcome.error["message"] == (
+        "'gap' is a quantity in mm but its guard band is a quantity in deg")
+    outcome, _ = run_text(tmp_path / "c", """\
+gap = 3 mm
+g = reading X - 1 mm
+check gap within 3 mm ± 10 um guard g
+""")
+    assert outcome.error is not None and outcome.error["line"] == 3
+    assert outcome.error["message"] == "a guard band cannot be negative (-1 mm)"
+
+
+def test_an_uncertainty_on_a_value_that_is_no_quantity_is_refused(tmp_path: Path) -> None:
+    """Refused by the checker where it knows the value's type, else at run time."""
+    text = """\
+procedure label()
+    return "block A"
+end
+name = label()
+report name ± 1 um
+"""
+    message = "only a quantity carries an uncertainty; 'name' is a string"
+    path = write(tmp_path, text)
+    loaded = load_program(path, path.name)
+    assert loaded.unit is not None
+    errors = check(loaded.unit).errors
+    if errors:
+        assert [(d.message, d.span.line) for d in errors] == [(message, 5)]
+        return
+    outcome, _ = run_text(tmp_path, text)
+    assert outcome.error is not None and outcome.exit_code == 3
+    assert (outcome.error["message"], outcome.error["line"]) == (message, 5)
+
+
+def test_a_check_is_shown_in_its_tolerance_unit(tmp_path: Path) -> None:
+    outcome, _ = run_text(tmp_path, """\
+param tol = 10 um "the tolerance"
+param lengths = (80 mm, 40 mm, 20 mm) "nominal lengths"
+E = -29.6 nm
+gap_mm = 0.0031 mm
+tilt = 0.004 deg
+L = 40.0021 mm
+check E within 0 mm ± tol
+check E between -2 * tol and 2 * tol
+check gap_mm within 0 mm ± 10 um
+check tilt within 0 deg ± 30 arcsec
+check L within lengths.y ± 0.1 mm / 2
+""")
+    checks = outcome.result["checks"]
+    assert [c["unit"] for c in checks] == ["µm", "µm", "mm", "arcsec", "mm"]
+    assert checks[0]["value"] == pytest.approx(-0.0296)
+    assert checks[1]["lower"] == pytest.approx(-20.0)
+    assert checks[3]["upper"] == pytest.approx(30.0)
 
 
 def test_motion_goes_through_the_machine_in_order(tmp_path: Path) -> None:
@@ -113,9 +245,9 @@ off = e.offset
 report x1, y1, off
 """, machine, vision)
     values = outcome.result["values"]
-    assert values["x1"] == {"value": 120.0, "unit": "mm"}
-    assert values["y1"] == {"value": 3.0, "unit": "mm"}
-    assert values["off"] == {"value": 3.25, "unit": "px"}
+    assert _shown(values["x1"]) == {"value": 120.0, "unit": "mm"}
+    assert _shown(values["y1"]) == {"value": 3.0, "unit": "mm"}
+    assert _shown(values["off"]) == {"value": 3.25, "unit": "px"}
 
 
 def test_shadow_measures_the_last_capture_and_is_journalled(tmp_path: Path) -> None:
@@ -129,7 +261,7 @@ report fraction, u
 """, vision=vision)
     values = outcome.result["values"]
     assert values["fraction"]["value"] == pytest.approx(0.4)
-    assert values["u"] == {"value": -20.0, "unit": "px"}
+    assert _shown(values["u"]) == {"value": -20.0, "unit": "px"}
     logged = [e for e in journal(tmp_path) if e["event"] == "shadow"]
     assert len(logged) == 1 and logged[0]["fraction"] == pytest.approx(0.4)
     assert logged[0]["image"] is not None
@@ -346,3 +478,43 @@ def test_later_defaults_follow_an_override(tmp_path: Path) -> None:
     outcome, _ = run_text(tmp_path, 'param W = 40 mm "width"\nparam span = W / 2 - 6.5 mm "s"\n'
                           "x = span\nreport x\n", overrides={"W": "30mm"})
     assert outcome.result["values"]["x"]["value"] == pytest.approx(8.5)
+
+
+def test_calibrations_used_are_listed_once_with_their_saved_values(tmp_path: Path) -> None:
+    store = SqliteStore(tmp_path / "cal.sqlite")
+    run_text(tmp_path / "a", """\
+program "calibrate"
+save calibration origin (204.8 mm, 278.5 mm, -10.3 mm), direction (0, 0, 1), u_X0_um 0.5 um
+""", store=store)
+    outcome, _ = run_text(tmp_path / "b", """\
+first = calibration("calibrate")
+again = calibration()
+x = first.origin.x + again.origin.x
+report x
+""", store=store)
+    (used,) = outcome.result["provenance"]["calibrations_used"]
+    assert used["id"] == 1 and used["program"] == "calibrate"
+    assert used["values"] == {"origin_mm": [204.8, 278.5, -10.3], "direction": [0.0, 0.0, 1.0],
+                              "u_X0_um": {"value": pytest.approx(0.5), "unit": "µm"}}
+
+
+def test_a_nominal_pixel_size_is_flagged_unless_a_pixel_calibration_is_read(
+        tmp_path: Path) -> None:
+    program = """\
+k = camera_pixel_size()
+if has_calibration("pixel")
+    k = k * calibration("pixel").k_ratio
+end
+report k
+"""
+    store = SqliteStore(tmp_path / "cal.sqlite")
+    outcome, _ = run_text(tmp_path / "a", program, store=store)
+    flagged = outcome.result["provenance"]["nominal_pixel_size"]
+    assert flagged == {"value": 0.00115, "unit": "mm/px", "read_at": ["prog.mprog:1"]}
+    events = [e for e in journal(tmp_path / "a") if e["event"] == "nominal_pixel_size"]
+    assert [(e["line"], e["value"]) for e in events] == [(1, 0.00115)]
+    run_text(tmp_path / "b", 'program "pixel"\nsave calibration pixel_size 1.1 um/px, '
+                             "k_ratio 1.1 um/px / camera_pixel_size()\n", store=store)
+    outcome, _ = run_text(tmp_path / "c", program, store=store)
+    assert "nominal_pixel_size" not in outcome.result["provenance"]
+    assert outcome.result["values"]["k"]["value"] == pytest.approx(0.0011)

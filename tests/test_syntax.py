@@ -58,6 +58,31 @@ def test_precedence() -> None:
     assert isinstance(e.left, ast.Binary) and e.left.op == ">"
 
 
+def test_report_items_carry_an_uncertainty_and_a_description() -> None:
+    (report,) = parse('report X0 ± X0_um "the axis origin, X", Y0 "Y", Z0 +- 2 um\n',
+                      "r.mprog").statements
+    assert isinstance(report, ast.Report)
+    assert report.names == ("X0", "Y0", "Z0")
+    assert report.items == (
+        ast.ReportItem(name="X0", uncertainty=ast.Name(id="X0_um"),
+                       description="the axis origin, X"),
+        ast.ReportItem(name="Y0", description="Y"),
+        ast.ReportItem(name="Z0", uncertainty=ast.Number(value=2, unit="um")))
+    assert (report.items[1].span.line, report.items[1].span.column) == (1, 41)
+
+
+def test_a_check_takes_a_guard_band_and_guard_stays_a_name() -> None:
+    within, between, named = parse("check L within 80 mm ± 10 um guard U\n"
+                                   "check L between 79.99 mm and 80.01 mm guard 2 * u\n"
+                                   "guard = 1 um\n").statements
+    assert isinstance(within, ast.CheckWithin) and within.guard == ast.Name(id="U")
+    assert isinstance(between, ast.CheckBetween) and between.guard == ast.Binary(
+        op="*", left=ast.Number(value=2), right=ast.Name(id="u"))
+    assert named == ast.Assign(name="guard", value=ast.Number(value=1, unit="um"))
+    (simple,) = parse("check L within 80 mm ± 10 um\n").statements
+    assert isinstance(simple, ast.CheckWithin) and simple.guard is None
+
+
 def test_bom_crlf_and_comment_at_end_of_file() -> None:
     a = parse("\ufeffx = 1 mm\r\ny = x\r\n# last line, no newline")
     assert a == parse("x = 1 mm\ny = x\n")
