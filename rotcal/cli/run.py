@@ -16,6 +16,7 @@ from typing import Any, TextIO
 import rotcal
 import rotcal.vision
 from rotcal import ast
+from rotcal.cli import console
 from rotcal.cli.common import UsageError, load_and_check, parse_sets
 from rotcal.cli.machines import MachineChoice, add_machine_arguments
 from rotcal.interpreter import Interpreter, RunOutcome
@@ -139,35 +140,21 @@ def run_program(args: argparse.Namespace) -> int:
 def _summary(outcome: RunOutcome, out: Path, stream: TextIO) -> None:
     result = outcome.result
     for name, entry in result["values"].items():
-        print(f"{name} = {_shown(entry)}", file=stream)
+        for line in console.reported_lines(name, entry):
+            print(line, file=stream)
     for c in result["checks"]:
-        verdict = "pass" if c["passed"] else "FAIL"
-        print(f"check {c['name']}: {c['value']:.6g} {c['unit']} in [{c['lower']:.6g}, "
-              f"{c['upper']:.6g}] {c['unit']}: {verdict}", file=stream)
+        print(console.check_line(c), file=stream)
+    provenance = result["provenance"]
+    for used in provenance.get("calibrations_used", []):
+        for line in console.calibration_lines(used):
+            print(line, file=stream)
+    if "nominal_pixel_size" in provenance:
+        print(console.nominal_pixel_line(provenance["nominal_pixel_size"]), file=stream)
     if outcome.error is not None:
         e = outcome.error
         print(f"{e['file']}:{e['line']}:{e['column']}: error: {e['message']}", file=sys.stderr)
         print(f"run aborted; partial record in {out}", file=sys.stderr)
     else:
-        machine_time = result["provenance"].get("machine_time_s", 0.0)
+        machine_time = provenance.get("machine_time_s", 0.0)
         print(f"run {outcome.status} ({machine_time:.1f} s machine time); record in {out}",
               file=stream)
-
-
-def _number(value: float) -> str:
-    """Six decimals; a small non-zero value keeps four significant digits instead (an
-    uncertainty of 3e-8 mm/px must not print as 0.000000)."""
-    return f"{value:.6f}" if value == 0 or abs(value) >= 1e-3 else f"{value:.4g}"
-
-
-def _shown(entry: dict[str, Any]) -> str:
-    value, unit = entry["value"], entry.get("unit")
-    if isinstance(value, float):
-        text = _number(value)
-    elif isinstance(value, list) and all(isinstance(v, float) for v in value):
-        text = "(" + ", ".join(_number(v) for v in value) + ")"
-    else:
-        text = str(value)
-    return text if unit in (None, "1") else f"{text} {unit}"
-
-

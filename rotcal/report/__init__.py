@@ -21,6 +21,7 @@ from rotcal.report.run_data import ReportError, RunData, load_run
 from rotcal.report.sections import (
     budgets_section,
     calibration_section,
+    calibrations_used_section,
     checks_table,
     header,
     program_section,
@@ -44,6 +45,9 @@ def build_report(run: RunData) -> str:
     calibration = calibration_section(run)
     if calibration:
         body.append(("calibration", "Calibration", calibration))
+    used = calibrations_used_section(run)
+    if used:
+        body.append(("used", "Calibrations used", used))
     budgets = budgets_section(run)
     if budgets:
         body.append(("budgets", "Budgets", budgets))

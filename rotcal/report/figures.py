@@ -72,6 +72,24 @@ def _deviation_unit(unit: str, tolerance: float) -> tuple[str, float]:
 REPEATED = 3  # a check made this many times or more (same name and limits) is a series
 
 
+def _verdict_class(c: dict[str, Any]) -> str:
+    """The colour of a check's mark: pass, fail, or unproven (within its guard band)."""
+    if c.get("passed"):
+        return "pass"
+    return "unproven" if c.get("verdict") == "not proven" else "fail"
+
+
+def _verdict_word(c: dict[str, Any]) -> str:
+    verdict = str(c.get("verdict") or ("pass" if c.get("passed") else "fail"))
+    return verdict.upper()
+
+
+def _guard(c: dict[str, Any], factor: float) -> float | None:
+    """A guarded check's U in the deviation's unit (None for simple acceptance)."""
+    guard = as_float(c.get("guard"))
+    return None if guard is None else guard * factor
+
+
 def _limits_key(c: dict[str, Any]) -> tuple[str, ...]:
     return tuple(repr(c.get(k)) for k in ("name", "nominal", "lower", "upper", "unit"))
 
@@ -101,8 +119,11 @@ def series_figure(checks: list[dict[str, Any]]) -> str | None:
     dev_unit, factor = _deviation_unit(unit, max(upper - ref, ref - lower, 0.0))
     devs = [((v or 0.0) - ref) * factor for v in values]
     lo, hi = (lower - ref) * factor, (upper - ref) * factor
+    guards = [g for c in checks if (g := _guard(c, factor)) is not None]
+    reach = max(guards, default=0.0)
     frame = Frame.make(760, 300, (0.5, len(devs) + 0.5),
-                       padded(min(lo, *devs), max(hi, *devs), 0.08), margin=(14, 16, 46, 70))
+                       padded(min(lo, *devs) - reach, max(hi, *devs) + reach, 0.08),
+                       margin=(14, 16, 46, 70))
     ref_word = "midpoint" if nominal is None else "nominal"
     name = str(first.get("name", "?"))
     parts = [frame.axes("measurement, in run order", f"{name} − {ref_word} ({dev_unit})",
@@ -118,7 +139,11 @@ def series_figure(checks: list[dict[str, Any]]) -> str | None:
                       f"mean {'+' if mean >= 0 else ''}{number_text(mean, dev_unit)} {dev_unit}",
                       anchor="end", size=11, css="mean-label"))
     for i, (c, dev) in enumerate(zip(checks, devs, strict=True), start=1):
-        verdict = "pass" if c.get("passed") else "fail"
+        verdict = _verdict_class(c)
+        guard = _guard(c, factor)
+        if guard is not None:
+            parts.append(line(frame.x(float(i)), frame.y(dev - guard), frame.x(float(i)),
+                              frame.y(dev + guard), f"guard {verdict}"))
         parts.append(f"<circle cx=\"{frame.x(float(i)):.2f}\" cy=\"{frame.y(dev):.2f}\" r=\"5\" "
                      f"class=\"dot {verdict}\"><title>#{i}: {esc(number_text(dev, dev_unit))} "
                      f"{esc(dev_unit)}</title></circle>")
@@ -127,10 +152,14 @@ def series_figure(checks: list[dict[str, Any]]) -> str | None:
     if len(devs) > 1:
         s_dev = (sum((d - mean) ** 2 for d in devs) / (len(devs) - 1)) ** 0.5
         spread = f", standard deviation {num(s_dev, dev_unit)} (n − 1)"
+    guarded = (f"; each value drawn with its guard band ± U (guarded acceptance: it conforms "
+               f"only when the whole bar lies in the zone; U up to {num(reach, dev_unit)})"
+               if guards else "")
     caption = (f"<b>{esc(name)}</b>, checked {len(devs)} times against {esc(ref_word)} "
-               f"{num(ref, unit)} with limits {num(lower, unit)} to {num(upper, unit)} (shaded): "
-               f"{passed} of {len(devs)} pass; mean deviation {num(mean, dev_unit)}{spread}, "
-               f"range {num(min(devs), dev_unit)} to {num(max(devs), dev_unit)}.")
+               f"{num(ref, unit)} with limits {num(lower, unit)} to {num(upper, unit)} (shaded)"
+               f"{guarded}: {passed} of {len(devs)} pass; mean deviation "
+               f"{num(mean, dev_unit)}{spread}, range {num(min(devs), dev_unit)} to "
+               f"{num(max(devs), dev_unit)}.")
     return figure(frame.svg("".join(parts), f"{name} against tolerance, in run order"), caption)
 
 
@@ -155,16 +184,18 @@ def checks_figure(checks: list[dict[str, Any]]) -> str | None:
         dev_unit, factor = _deviation_unit(unit, tolerance)
         dev = (value - ref) * factor
         lo, hi = (lower - ref) * factor, (upper - ref) * factor
-        reach = max(abs(lo), abs(hi), abs(dev), 1e-12) * 1.25
+        guard = _guard(c, factor)
+        reach = max(abs(lo), abs(hi), abs(dev) + (guard or 0.0), 1e-12) * 1.25
         x = Scale(-reach, reach, left, width - right)
         top = 8 + i * row_h
         mid = top + 18
-        passed = bool(c.get("passed"))
         parts.append(f"<rect x=\"{x(lo):.2f}\" y=\"{mid - 9}\" width=\"{x(hi) - x(lo):.2f}\" "
                      f"height=\"18\" class=\"zone\"/>")
         parts.append(line(x.px0, mid, x.px1, mid, "baseline"))
         parts.append(line(x(0.0), mid - 13, x(0.0), mid + 13, "nominal"))
-        verdict = "pass" if passed else "fail"
+        verdict = _verdict_class(c)
+        if guard is not None:
+            parts.append(line(x(dev - guard), mid, x(dev + guard), mid, f"guard {verdict}"))
         parts.append(f"<circle cx=\"{x(dev):.2f}\" cy=\"{mid}\" r=\"6\" class=\"dot {verdict}\">"
                      f"<title>{esc(c.get('name', '?'))}: {esc(number_text(value, unit))} "
                      f"{esc(unit)}</title></circle>")
@@ -182,14 +213,16 @@ def checks_figure(checks: list[dict[str, Any]]) -> str | None:
                           f"{sign}{number_text(dev, dev_unit)} {dev_unit}", size=13,
                           css=f"dev {verdict}"))
         zone = number_text(tolerance * factor, dev_unit)
+        band = "" if guard is None else f", U {number_text(guard, dev_unit)} {dev_unit}"
         parts.append(text(width - right + 10, mid + 18,
-                          f"{'PASS' if passed else 'FAIL'}, ±{zone} {dev_unit} zone", size=10,
+                          f"{_verdict_word(c)}, ±{zone} {dev_unit} zone{band}", size=10,
                           css="muted"))
     svg = (f"<svg class=\"plot\" role=\"img\" viewBox=\"0 0 {width} {height}\" width=\"{width}\" "
            f"height=\"{height}\"><title>checks against tolerance</title>{''.join(parts)}</svg>")
     caption = ("Each check: the measured value's deviation from its nominal (or from the "
-               "midpoint of its limits) with the tolerance zone shaded; the scale of each row is "
-               "its own, in the unit written at its right.")
+               "midpoint of its limits) with the tolerance zone shaded, and for guarded "
+               "acceptance the value's guard band ± U as a bar; the scale of each row is its "
+               "own, in the unit written at its right.")
     return figure(svg, caption)
 
 

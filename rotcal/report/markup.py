@@ -9,35 +9,47 @@ from __future__ import annotations
 import html
 import math
 from collections.abc import Iterable, Sequence
-from typing import Any
+from typing import Any, TypeGuard
 
 MINUS = "\u2212"
 
 # decimals shown for a value in each unit: mm to 10 nm, µm to 1 nm, deg to 0.036″
-_DECIMALS = {"mm": 5, "µm": 3, "um": 3, "nm": 1, "deg": 5, "px": 3, "s": 3, "mm/px": 7,
-             "rad": 7, "%": 2}
+_DECIMALS = {"mm": 5, "µm": 3, "um": 3, "nm": 1, "deg": 5, "arcsec": 3, "px": 3, "s": 3,
+             "mm/px": 7, "rad": 7, "%": 2}
 
 
 def esc(value: object) -> str:
     return html.escape(str(value), quote=True)
 
 
-def is_number(value: object) -> bool:
+def is_number(value: object) -> TypeGuard[float]:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-def number_text(value: float, unit: str | None = None) -> str:
-    """`value` to the resolution its unit deserves, with a true minus sign."""
+def plain_number(value: float, unit: str | None = None) -> str:
+    """`value` to the resolution its unit deserves, in plain ASCII (the console's)."""
     if not math.isfinite(value):
         return "n/a"
     decimals = _DECIMALS.get(unit or "")
     if isinstance(value, int) and decimals is None:
-        text = str(value)
-    elif decimals is not None and (value == 0 or 1e-4 <= abs(value) < 1e7):
-        text = f"{value:.{decimals}f}"
-    else:
-        text = f"{value:.6g}"
-    return text.replace("-", MINUS)
+        return str(value)
+    if decimals is not None and (value == 0 or 1e-4 <= abs(value) < 1e7):
+        return f"{value:.{decimals}f}"
+    return f"{value:.6g}"
+
+
+def number_text(value: float, unit: str | None = None) -> str:
+    """`value` to the resolution its unit deserves, with a true minus sign."""
+    return plain_number(value, unit).replace("-", MINUS)
+
+
+def significant(value: float, digits: int = 2) -> str:
+    """An uncertainty to `digits` significant digits (the GUM, 7.2.6: two at most)."""
+    if value == 0 or not math.isfinite(value):
+        return plain_number(value)
+    rounded = round(value, digits - 1 - math.floor(math.log10(abs(value))))
+    decimals = digits - 1 - math.floor(math.log10(abs(rounded)))  # 9.96 is 10, not 10.0
+    return f"{rounded:.{decimals}f}" if decimals >= 0 else f"{round(rounded, decimals):.0f}"
 
 
 def unit_text(unit: object) -> str:
@@ -51,7 +63,7 @@ def num(value: object, unit: object = None, *, show_unit: bool = True) -> str:
     if not is_number(value):
         return esc(value)
     shown_unit = unit_text(unit)
-    text = number_text(value, shown_unit)  # type: ignore[arg-type]
+    text = number_text(value, shown_unit)
     tail = (f"\u2009<span class=\"unit\">{esc(shown_unit)}</span>"
             if shown_unit and show_unit else "")
     return f"<span class=\"num\" title=\"{esc(repr(value))}\">{esc(text)}</span>{tail}"

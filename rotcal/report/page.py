@@ -59,11 +59,7 @@ th { text-align: left; font-weight: 600; color: var(--muted); border-bottom: 2px
      padding: 5px 12px 5px 0; }
 td { border-bottom: 1px solid var(--line); padding: 5px 12px 5px 0; vertical-align: top; }
 table.inner td, table.inner th { border: 0; padding: 0 10px 0 0; }
-.values { display: grid; grid-template-columns: repeat(auto-fill, minmax(330px, 1fr));
-          gap: 0 28px; }
-.value { display: flex; gap: 14px; justify-content: space-between; align-items: baseline;
-         border-bottom: 1px solid var(--line); padding: 5px 0; }
-.value > span { text-align: right; }
+table.values td:nth-child(2) { text-align: right; }
 .num { font-variant-numeric: tabular-nums; white-space: nowrap; }
 .unit { color: var(--muted); }
 .muted { color: var(--muted); }
@@ -72,6 +68,7 @@ tr.fail td { background: #fbeceb; }
 .badge { display: inline-block; padding: 0 8px; border-radius: 9px; font-size: 12px;
          font-weight: 700; letter-spacing: .5px; color: #fff; }
 .badge.pass { background: var(--ok); } .badge.fail { background: var(--bad); }
+.badge.unproven { background: var(--warn); }
 .error { border-left: 6px solid var(--bad); background: #fbeceb; padding: 4px 18px 10px;
          margin-top: 18px; }
 .error h2 { border: 0; margin-top: 10px; color: var(--bad); }
@@ -79,6 +76,7 @@ tr.fail td { background: #fbeceb; }
 pre.quote { background: #fff; padding: 8px 10px; border: 1px solid #efc7c4; overflow-x: auto; }
 pre.quote .err { font-weight: 700; color: var(--bad); } pre.quote .ctx { color: var(--muted); }
 .note { color: var(--warn); }
+.note.warn { border-left: 6px solid var(--warn); background: #fdf3e6; padding: 8px 14px; }
 figure { margin: 12px 0 22px; }
 figcaption { font-size: 13.5px; color: #3b4254; max-width: 1000px; margin-top: 4px; }
 .figures { display: flex; flex-wrap: wrap; gap: 8px 26px; }
@@ -97,8 +95,12 @@ svg .zone { fill: #dff0e3; stroke: #8cc79b; }
 svg .baseline { stroke: #c5cad5; } svg .tick { stroke: #9aa1b1; }
 svg .nominal { stroke: var(--ink); stroke-width: 1.5; }
 svg .dot.pass { fill: var(--ok); } svg .dot.fail { fill: var(--bad); }
+svg .dot.unproven { fill: var(--warn); }
+svg .guard { stroke-width: 3; } svg .guard.pass { stroke: var(--ok); }
+svg .guard.fail { stroke: var(--bad); } svg .guard.unproven { stroke: var(--warn); }
 svg .dev.pass { fill: var(--ok); font-weight: 600; }
 svg .dev.fail { fill: var(--bad); font-weight: 700; }
+svg .dev.unproven { fill: var(--warn); font-weight: 700; }
 svg .mean { stroke: var(--accent); stroke-dasharray: 6 4; } svg .mean-label { fill: var(--accent); }
 svg .check-name { font-weight: 600; fill: var(--ink); }
 svg .lane { stroke: #eceef3; }

@@ -8,6 +8,7 @@ Everything here tolerates missing keys and wrong types; only an unreadable or no
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -101,6 +102,49 @@ def _image_number(image: object) -> int | None:
     stem = Path(image).stem
     digits = stem.rpartition("_")[2]
     return int(digits) if digits.isdigit() else None
+
+
+def calibration_entries(calibration: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    """A calibration's saved values as (name, `{"value", "unit"}`) pairs: the axis origin
+    (saved as `origin_mm`) and direction first, then every further value with its unit."""
+    entries: list[tuple[str, dict[str, Any]]] = []
+    if isinstance(calibration.get("origin_mm"), list):
+        entries.append(("origin", {"value": calibration["origin_mm"], "unit": "mm"}))
+    if isinstance(calibration.get("direction"), list):
+        entries.append(("direction", {"value": calibration["direction"], "unit": None}))
+    for key, entry in calibration.items():
+        if key in ("origin_mm", "direction", "store"):
+            continue
+        entries.append((key, entry if isinstance(entry, dict) and "value" in entry
+                        else {"value": entry, "unit": None}))
+    return entries
+
+
+_UNCERTAINTY_NAME = re.compile(r"^(u|U|uc)(\d|_)|uncert")
+
+
+def names_an_uncertainty(name: str) -> bool:
+    """Whether a name says its value is an uncertainty: `u_X0_um`, `U_um`, `uc_mc_um`,
+    `u1_um`, `…uncertainty…`."""
+    return _UNCERTAINTY_NAME.search(name) is not None
+
+
+def saves_uncertainty(calibration: dict[str, Any]) -> bool:
+    """Whether a calibration holds an uncertainty (a value whose name says it is one)."""
+    return any(names_an_uncertainty(key) for key in calibration)
+
+
+def lacks_uncertainty(name: str, entry: dict[str, Any]) -> bool:
+    """Whether a reported value is a measure (a number, a vector, a list of them) that was
+    reported without an uncertainty; a value whose name says it is one is not marked."""
+    return (entry.get("uncertainty") is None and _is_measure(entry.get("value"))
+            and not names_an_uncertainty(name))
+
+
+def _is_measure(value: object) -> bool:
+    if isinstance(value, list):
+        return bool(value) and all(_is_measure(v) for v in value)
+    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 def as_dict(value: object) -> dict[str, Any]:

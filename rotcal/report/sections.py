@@ -12,11 +12,18 @@ from rotcal.report.markup import (
     is_number,
     num,
     section,
+    significant,
     table,
     unit_text,
-    value_html,
 )
-from rotcal.report.run_data import RunData, as_dict, as_list
+from rotcal.report.run_data import (
+    RunData,
+    as_dict,
+    as_list,
+    calibration_entries,
+    lacks_uncertainty,
+    saves_uncertainty,
+)
 
 
 # ------------------------------------------------------------------ header
@@ -29,7 +36,12 @@ def status_of(run: RunData) -> tuple[str, str, str]:
     if run.status != "completed":
         return "unknown", run.status.upper(), "the record does not say how the run ended"
     if failed:
-        return "failed", "CHECK FAILED", f"{len(failed)} of {len(checks)} checks out of tolerance"
+        unproven = sum(1 for c in failed if c.get("verdict") == "not proven")
+        parts = [f"{len(failed) - unproven} of {len(checks)} checks out of tolerance"] * (
+            unproven < len(failed))
+        parts += [f"{unproven} of {len(checks)} not proven to conform (within the guard band "
+                  "of a limit)"] * (unproven > 0)
+        return "failed", "CHECK FAILED", "; ".join(parts)
     if len(checks) == 1:
         return "passed", "COMPLETED", "its one check within tolerance"
     if checks:
@@ -90,13 +102,27 @@ def header(run: RunData) -> str:
     used = [u for u in as_list(p.get("calibrations_used")) if isinstance(u, dict)]
     if used:
         facts.append(("calibrations used", ", ".join(
-            f"#{esc(u.get('id'))} from {esc(u.get('program'))} ({esc(u.get('saved_at'))})"
-            for u in used)))
+            f"<a href=\"#used\">#{esc(u.get('id'))}</a> from {esc(u.get('program'))} "
+            f"({esc(u.get('saved_at'))})" for u in used)))
     error_box = _error_box(run) if run.status == "aborted" or run.error else ""
-    notes = "".join(f"<p class=\"note\">{esc(n)}</p>" for n in run.notes)
+    notes = _nominal_pixel_note(run) + "".join(f"<p class=\"note\">{esc(n)}</p>"
+                                              for n in run.notes)
     return (f"<header class=\"{css}\"><div class=\"status\">{esc(headline)}</div>"
             f"<h1>{esc(name)}</h1><p class=\"explain\">{esc(explanation)}</p></header>"
             f"{error_box}{notes}<section id=\"run\">{definition_list(facts)}</section>")
+
+
+def _nominal_pixel_note(run: RunData) -> str:
+    """A warning when the run measured with the camera's data-sheet pixel size."""
+    nominal = as_dict(run.provenance.get("nominal_pixel_size"))
+    if not nominal:
+        return ""
+    places = ", ".join(f"<code>{esc(place)}</code>" for place in as_list(nominal.get("read_at")))
+    return (f"<p class=\"note warn\"><b>Nominal pixel size.</b> This run took the camera's "
+            f"pixel size from its data sheet, {num(nominal.get('value'), 'mm/px')} "
+            f"(<code>camera_pixel_size()</code> at {places}), and read no stored pixel-size "
+            "calibration: whatever it measured in pixels carries the data sheet's error, "
+            "not a calibrated one.</p>")
 
 
 def _source_text(run: RunData, file: object) -> str | None:
@@ -165,9 +191,61 @@ def values_section(run: RunData) -> str:
     values = as_dict(run.result.get("values"))
     if not values:
         return section("values", "Values", "<p class=\"muted\">No value was reported.</p>")
-    cells = "".join(f"<div class=\"value\"><code>{esc(k)}</code><span>{entry_html(v)}</span></div>"
-                    for k, v in values.items())
-    return section("values", "Values", f"<div class=\"values\">{cells}</div>")
+    rows = [[f"<code>{esc(k)}</code>", entry_html(v), uncertainty_html(k, as_dict(v)),
+             esc(as_dict(v).get("description") or "")] for k, v in values.items()]
+    note = ("<p class=\"muted\">U is an expanded uncertainty with its coverage factor k "
+            "(from the budget named); a value shown with <i>no uncertainty stated</i> was "
+            "reported without one.</p>")
+    return section("values", "Values", table(["name", "value", "uncertainty", "description"],
+                                              rows, css="values") + note)
+
+
+def uncertainty_html(name: str, entry: dict[str, Any]) -> str:
+    """A reported value's `U = … (k = 2, budget B)`, or a mark that it has none."""
+    uncertainty = as_dict(entry.get("uncertainty"))
+    if not uncertainty:
+        return ("<span class=\"muted\">no uncertainty stated</span>"
+                if lacks_uncertainty(name, entry) else "")
+    expanded = uncertainty.get("U")
+    unit = unit_text(uncertainty.get("unit"))
+    shown = (f"<span class=\"num\" title=\"{esc(repr(expanded))}\">{esc(significant(expanded))}"
+             f"</span>" if is_number(expanded) else esc(expanded))
+    if unit:
+        shown += f"\u2009<span class=\"unit\">{esc(unit)}</span>"
+    k = uncertainty.get("k")
+    coverage = f"k = {k:g}" if is_number(k) else "k not stated"
+    budget = uncertainty.get("budget")
+    source = f", budget <a href=\"#budgets\"><code>{esc(budget)}</code></a>" if budget else ""
+    return f"U = {shown} ({coverage}{source})"
+
+
+_VERDICT_BADGES = {"pass": "pass", "conforms": "conforms", "fail": "FAIL",
+                   "not proven": "NOT PROVEN", "does not conform": "DOES NOT CONFORM"}
+
+
+def verdict_badge(check: dict[str, Any]) -> str:
+    passed = bool(check.get("passed"))
+    verdict = str(check.get("verdict") or ("pass" if passed else "fail"))
+    css = "pass" if passed else ("unproven" if verdict == "not proven" else "fail")
+    label = _VERDICT_BADGES.get(verdict, verdict if passed else verdict.upper())
+    return f"<span class=\"badge {css}\">{esc(label)}</span>"
+
+
+def _rule_html(check: dict[str, Any]) -> str:
+    rule = esc(check.get("rule") or "simple acceptance")
+    guard = check.get("guard")
+    if not is_number(guard):
+        return rule
+    return f"{rule}, guard band U = {esc(significant(guard))} {esc(unit_text(check.get('unit')))}"
+
+
+RULES_NOTE = (
+    "<p class=\"muted\">Decision rules (ISO 14253-1, JCGM 106). <b>Simple acceptance</b>: "
+    "a value passes when it lies within its limits; the uncertainty of measurement is left "
+    "aside. <b>Guarded acceptance</b> (<code>guard U</code>): the value conforms only when "
+    "value ± U lies within the limits; it does not conform when value ± U lies wholly "
+    "outside them; within U of a limit, on either side, neither is proven and the check is "
+    "not passed.</p>")
 
 
 def checks_table(run: RunData) -> str:
@@ -177,37 +255,39 @@ def checks_table(run: RunData) -> str:
         value, nominal = as_float(c.get("value")), as_float(c.get("nominal"))
         deviation = "" if value is None or nominal is None else num(value - nominal, unit)
         passed = bool(c.get("passed"))
-        verdict = "<span class=\"badge pass\">pass</span>" if passed else \
-            "<span class=\"badge fail\">FAIL</span>"
         line = c.get("line")
         where = (f"<a href=\"#{_anchor(run, run.provenance.get('program_file'), line)}\">"
                  f"{line}</a>" if isinstance(line, int) else "")
         rows.append([f"<code>{esc(c.get('name', '?'))}</code>", num(c.get("value"), unit),
                      num(nominal, unit) if nominal is not None else "—",
-                     num(c.get("lower"), unit), num(c.get("upper"), unit), deviation, verdict,
-                     where])
+                     num(c.get("lower"), unit), num(c.get("upper"), unit), deviation,
+                     _rule_html(c), verdict_badge(c), where])
         classes.append("pass" if passed else "fail")
     return table(["check", "measured", "nominal", "lower limit", "upper limit",
-                  "measured − nominal", "verdict", "line"], rows, css="checks",
-                 row_classes=classes)
+                  "measured − nominal", "decision rule", "verdict", "line"], rows, css="checks",
+                 row_classes=classes) + RULES_NOTE
 
 
 # ------------------------------------------------------------------ calibration
+_CALIBRATION_LABELS = {"origin": "axis origin O_R (X, Y, Z)",
+                       "direction": "axis direction (unit vector)"}
+
+
+def _calibration_items(cal: dict[str, Any]) -> list[tuple[str, str]]:
+    """A calibration's saved values, each with its unit, and its uncertainties among them."""
+    return [(_CALIBRATION_LABELS.get(name, name), entry_html(entry))
+            for name, entry in calibration_entries(cal)]
+
+
+_NO_UNCERTAINTY = ("uncertainty", "<span class=\"muted\">not saved with this calibration; "
+                                  "see the budgets, if any</span>")
+
+
 def calibration_section(run: RunData) -> str:
     cal = run.result.get("calibration")
     if not isinstance(cal, dict):
         return ""
-    items: list[tuple[str, str]] = []
-    origin = as_list(cal.get("origin_mm"))
-    if len(origin) == 3:
-        items.append(("axis origin O_R (X, Y, Z)", value_html(origin, "mm")))
-    direction = as_list(cal.get("direction"))
-    if len(direction) == 3:
-        items.append(("axis direction (unit vector)", value_html(direction)))
-    for key, entry in cal.items():
-        if key in ("origin_mm", "direction", "store"):
-            continue
-        items.append((key, entry_html(entry)))
+    items = _calibration_items(cal)
     camera = as_dict(as_dict(run.provenance.get("machine")).get("camera"))
     if is_number(camera.get("pixel_size_mm")):
         items.append(("pixel size (machine configuration)",
@@ -220,10 +300,27 @@ def calibration_section(run: RunData) -> str:
         items.append(("saved", f"calibration #{esc(store.get('id'))} in "
                                f"<code>{esc(store.get('path'))}</code> at "
                                f"{esc(store.get('saved_at'))} UTC"))
-    if not any("uncert" in key or key.startswith("u_") for key in cal):
-        items.append(("uncertainty", "<span class=\"muted\">not saved with this calibration; "
-                                     "see the budgets, if any</span>"))
+    if not saves_uncertainty(cal):
+        items.append(_NO_UNCERTAINTY)
     return section("calibration", "Calibration", definition_list(items))
+
+
+def calibrations_used_section(run: RunData) -> str:
+    """Each stored calibration the run read, with every value (and uncertainty) saved."""
+    used = [u for u in as_list(run.provenance.get("calibrations_used")) if isinstance(u, dict)]
+    if not used:
+        return ""
+    blocks = []
+    for u in used:
+        values = as_dict(u.get("values"))
+        items = _calibration_items(values) if values else [
+            ("values", "<span class=\"muted\">not recorded (an older record)</span>")]
+        if values and not saves_uncertainty(values):
+            items.append(_NO_UNCERTAINTY)
+        blocks.append(f"<h3>#{esc(u.get('id'))} from <code>{esc(u.get('program'))}</code></h3>"
+                      f"<p class=\"muted\">saved {esc(u.get('saved_at'))} UTC by the run "
+                      f"<code>{esc(u.get('run_dir'))}</code></p>{definition_list(items)}")
+    return section("used", "Calibrations used", "".join(blocks))
 
 
 # ------------------------------------------------------------------ budgets

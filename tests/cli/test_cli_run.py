@@ -120,13 +120,42 @@ def test_help_for_every_command(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_small_values_print_with_their_digits(tmp_path: Path,
                                               capsys: pytest.CaptureFixture[str]) -> None:
-    """Six decimals hide a value under a micrometre in mm: it keeps its digits instead."""
+    """A value far under its unit's resolution (10 nm in mm) keeps its digits instead."""
     text = ('program "small"\nu = 3.217e-8 mm\nv = (0 mm, 0.25 mm, 2e-5 mm)\nw = 0.5 mm\n'
             "report u, v, w\n")
     program = tmp_path / "small.mprog"
     program.write_text(text, encoding="utf-8")
     assert main(["run", str(program), "--out", str(tmp_path / "out")]) == 0
     shown = capsys.readouterr().out
-    assert "u = 3.217e-08 mm" in shown
-    assert "v = (0.000000, 0.250000, 2e-05) mm" in shown
-    assert "w = 0.500000 mm" in shown
+    assert "u = 3.217e-08 mm (no uncertainty)" in shown
+    assert "v = (0.00000, 0.25000, 2e-05) mm (no uncertainty)" in shown
+    assert "w = 0.50000 mm (no uncertainty)" in shown
+
+
+def test_the_console_shows_records_field_by_field_and_flags_a_nominal_pixel_size(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _ = _run(tmp_path, """\
+program "console"
+k = camera_pixel_size()
+fit = fit_line([0 px, 10 px, 20 px], [1 mm, 1.0115 mm, 1.0231 mm])
+budget x_um "the reading"
+    scale = type B uniform 1 um
+end
+move X to 190 mm
+x = reading X
+report fit "a line fit", x ± x_um "the reading"
+check x within 190 mm ± 1 um guard 0.2 um
+""")
+    assert code == 0
+    shown = capsys.readouterr().out.splitlines()
+    start = shown.index("fit: line fit — a line fit")
+    assert shown[start + 1:start + 4] == ["    fit.slope = 0.0011550 mm/px",
+                                          "    fit.intercept = 0.99998 mm",
+                                          "    fit.residual = 2.35702e-05 mm"]
+    assert "    fit.points = 3" in shown
+    assert "x = 190.00000 mm ± 1.2 µm (k = 2) — the reading" in shown
+    assert ("check x (line 10): 190000.000 µm, limits [189999, 190001] µm, guard band "
+            "0.20 µm: conforms (guarded acceptance)") in shown
+    assert ("note: the pixel size is the camera's nominal 0.0092000 mm/px (its data sheet, "
+            f"camera_pixel_size() at {tmp_path / 'prog.mprog'}:2), not a calibrated one: no "
+            "stored pixel-size calibration was read") in shown

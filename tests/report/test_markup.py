@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from rotcal.report import build_report, load_run
-from rotcal.report.markup import MINUS, number_text
+from rotcal.report.markup import MINUS, number_text, significant
 from tests.report.html_scan import external_references, scan
 
 hostile = st.text(alphabet=st.sampled_from([*"<>&\"'/= ascriptimg:onhttp", "\u00b5"]),
@@ -24,15 +24,22 @@ def test_record_content_is_escaped(tmp_path_factory: pytest.TempPathFactory, nam
     result = {
         "status": "aborted",
         "error": {"message": message, "file": "p.mprog", "line": 2, "column": 1},
-        "values": {value_name: {"value": 1.5, "unit": unit}},
+        "values": {value_name: {"value": 1.5, "unit": unit, "description": message,
+                                "uncertainty": {"U": 0.1, "k": 2.0, "unit": unit,
+                                                "budget": code}}},
         "checks": [{"name": value_name, "value": 1.0, "nominal": 1.0, "lower": 0.5,
-                    "upper": 1.5, "unit": unit, "passed": False, "line": 2}],
+                    "upper": 1.5, "unit": unit, "passed": False, "line": 2, "rule": code,
+                    "guard": 0.1, "verdict": message}],
         "budgets": [{"name": name, "description": message, "unit": unit, "components": [
             {"component": value_name, "type": "B", "distribution": code, "value": 1.0,
              "n": None, "u": 0.5, "input_unit": unit, "sensitivity": 1.0,
              "sensitivity_unit": "1", "contribution": 0.5}], "uc": 0.5, "k": 2.0, "U": 1.0}],
         "provenance": {"program": name, "program_file": "p.mprog",
-                       "program_text": f"# first\n{code}\n"},
+                       "program_text": f"# first\n{code}\n",
+                       "calibrations_used": [{"id": 1, "program": name, "run_dir": code,
+                                              "values": {value_name: {"value": 1.0,
+                                                                      "unit": unit}}}],
+                       "nominal_pixel_size": {"value": 0.00115, "read_at": [code]}},
     }
     (folder / "result.json").write_text(json.dumps(result))
     (folder / "journal.jsonl").write_text(json.dumps({"t_s": 0.5, "event": "report",
@@ -52,3 +59,9 @@ def test_numbers_carry_their_unit_resolution() -> None:
     assert number_text(0.0628061, "deg") == "0.06281"
     assert number_text(1.0e-9, None) == f"1e{MINUS}09"
     assert number_text(float("nan"), "mm") == "n/a"
+
+
+def test_uncertainties_keep_two_significant_digits() -> None:
+    assert [significant(v) for v in (0.977, 4.0, 12.3, 123.4, 0.000123, 9.96, 0.0996)] == [
+        "0.98", "4.0", "12", "120", "0.00012", "10", "0.10"]
+    assert significant(0.0) == "0"

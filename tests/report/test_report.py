@@ -147,3 +147,88 @@ def test_the_scene_line_names_a_machine_seed_other_than_the_seed(tmp_path: Path)
 
     assert "seed 11, machine seed 7" in scene_line({"seed": 11, "machine_seed": 7})
     assert "machine seed" not in scene_line({"seed": 7, "machine_seed": 7})
+
+
+def test_calibration_report_states_uncertainties_descriptions_and_the_nominal_pixel_size(
+        calibration_run: Path) -> None:
+    result = json.loads((calibration_run / "result.json").read_text())
+    page = scan(build_report(load_run(calibration_run)))
+    text = page.plain_text
+    x0 = result["values"]["X0"]
+    assert x0["uncertainty"]["budget"] == "X0_um" and x0["uncertainty"]["k"] == 2.0
+    assert "the axis origin O_R, X" in text and "(k = 2, budget X0_um)" in text
+    unstated = [n for n, v in result["values"].items()
+                if v["uncertainty"] is None and not n.startswith("u_")]
+    assert text.count("no uncertainty stated") == len(unstated) + 1  # and the note's
+    # no pixel-size calibration in this store: the data sheet's k was used, and it says so
+    (place,) = result["provenance"]["nominal_pixel_size"]["read_at"]
+    assert place.endswith("lib/pixel.mprog:6")  # camera_pixel_size() in pixel_size()
+    assert [n.attrs["class"] for n in page.with_class("warn")] == ["note warn"]
+    assert "Nominal pixel size." in text and place in text
+
+
+def test_guarded_checks_state_their_rule_and_each_verdict(tmp_path: Path) -> None:
+    def check(value: float, passed: bool, verdict: str, guard: float | None) -> dict[str, Any]:
+        return {"name": "E_um", "value": value, "nominal": 0.0, "lower": -10.0, "upper": 10.0,
+                "unit": "µm", "passed": passed, "verdict": verdict, "guard": guard,
+                "rule": "simple acceptance" if guard is None else "guarded acceptance",
+                "line": 5}
+    checks = [check(3.0, True, "conforms", 4.0), check(8.2, False, "not proven", 4.0),
+              check(15.0, False, "does not conform", 4.0), check(8.2, True, "pass", None)]
+    (tmp_path / "result.json").write_text(json.dumps({"status": "completed", "checks": checks}))
+    html = build_report(load_run(tmp_path))
+    page = scan(html)
+    text = page.plain_text
+    assert ("1 of 4 checks out of tolerance; 1 of 4 not proven to conform (within the guard "
+            "band of a limit)") in text
+    assert _texts(html, r'span class="badge [a-z]+"') == [
+        "conforms", "NOT PROVEN", "DOES NOT CONFORM", "pass"]
+    assert text.count("guarded acceptance, guard band U = 4.0 µm") == 3
+    assert "Simple acceptance: a value passes when it lies within its limits" in text
+    # the series of E_um: each guarded value with its ± U bar, coloured by its verdict
+    assert [d.attrs["class"] for d in page.with_class("dot")] == [
+        "dot pass", "dot unproven", "dot fail", "dot pass"]
+    assert [g.attrs["class"] for g in page.with_class("guard")] == [
+        "guard pass", "guard unproven", "guard fail"]
+
+
+def test_values_show_their_uncertainty_or_that_none_was_stated(tmp_path: Path) -> None:
+    values = {
+        "X0": {"value": 204.83312, "unit": "mm", "description": "the axis origin, X",
+               "uncertainty": {"U": 0.977, "k": 2.0, "unit": "µm", "budget": "X0_um"}},
+        "gap": {"value": 3.0, "unit": "mm", "description": None,
+                "uncertainty": {"U": 0.5, "k": None, "unit": "µm", "budget": None}},
+        "Y1": {"value": 296.4675, "unit": "mm", "description": None, "uncertainty": None},
+        "e": {"value": {"offset": {"value": 1.5, "unit": "px"}}, "unit": None, "kind": "edge",
+              "description": None, "uncertainty": None},
+    }
+    (tmp_path / "result.json").write_text(json.dumps({"status": "completed", "values": values}))
+    rows = _texts(build_report(load_run(tmp_path)), "tr")
+    assert "X0204.83312 mmU = 0.98 µm (k = 2, budget X0_um)the axis origin, X" in rows
+    assert "gap3.00000 mmU = 0.50 µm (k not stated)" in rows
+    assert "Y1296.46750 mmno uncertainty stated" in rows
+    assert not any(r.startswith("e") and "no uncertainty" in r for r in rows)  # a record
+
+
+def test_the_calibrations_used_are_listed_with_their_values(tmp_path: Path) -> None:
+    used = [{"id": 4, "program": "calibrate_axis", "saved_at": "2026-12-17T14:32:57Z",
+             "run_dir": "runs/cal", "values": {"origin_mm": [204.8, 278.5, -10.3],
+                                               "direction": [0.0, 0.0, 1.0],
+                                               "u_X0_um": {"value": 0.489, "unit": "µm"}}},
+            {"id": 5, "program": "calibrate_pixel_size", "saved_at": "2026-12-17T15:00:00Z",
+             "run_dir": "runs/pix", "values": {"k_ratio": {"value": 1.0003, "unit": "1"}}}]
+    (tmp_path / "result.json").write_text(json.dumps(
+        {"status": "completed", "provenance": {"calibrations_used": used}}))
+    (text,) = _texts(build_report(load_run(tmp_path)), 'section id="used"')
+    assert "#4 from calibrate_axis" in text and "#5 from calibrate_pixel_size" in text
+    assert "axis origin O_R (X, Y, Z)(204.80000, 278.50000, −10.30000) mm" in text
+    assert "u_X0_um0.489 µm" in text and "k_ratio1.0003" in text
+    assert text.count("not saved with this calibration") == 1  # the pixel size's
+
+
+def _texts(html: str, opening: str) -> list[str]:
+    """The text inside each element opened by `<OPENING ...>` (not nested in its own kind),
+    thin spaces (between a number and its unit) as spaces."""
+    tag = opening.split()[0]
+    return [scan(inner).plain_text.replace("\u2009", " ")
+            for inner in re.findall(rf"<{opening}[^>]*>(.*?)</{tag}>", html, re.S)]

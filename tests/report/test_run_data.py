@@ -9,6 +9,7 @@ from typing import Any
 import pytest
 
 from rotcal.report import ReportError, load_run
+from rotcal.report.run_data import lacks_uncertainty, names_an_uncertainty
 
 
 def _record(folder: Path, result: Any, journal: list[Any] | str | None = None) -> Path:
@@ -92,3 +93,16 @@ def test_bit_depth_defaults_to_twelve(tmp_path: Path) -> None:
     run = load_run(_record(tmp_path / "b", {"status": "completed", "provenance": {
         "machine": {"camera": {"bit_depth": 8}}}}))
     assert run.bit_depth == 8
+
+
+def test_which_values_lack_an_uncertainty() -> None:
+    assert [n for n in ("u_X0_um", "U_um", "uc_mc_um", "u1_paper_um", "x_uncertainty_um",
+                        "X0", "upper", "units", "tilt_arcsec") if names_an_uncertainty(n)] == [
+        "u_X0_um", "U_um", "uc_mc_um", "u1_paper_um", "x_uncertainty_um"]
+    assert lacks_uncertainty("X0", {"value": 204.8, "uncertainty": None})
+    assert lacks_uncertainty("p", {"value": [[1.0, 2.0, 3.0]]})  # a list of vectors
+    assert not lacks_uncertainty("X0", {"value": 204.8, "uncertainty": {"U": 0.001}})
+    assert not lacks_uncertainty("u_X0_um", {"value": 0.5})  # it is one
+    assert not lacks_uncertainty("e", {"value": {"offset": {"value": 1.5}}})  # a record
+    assert not lacks_uncertainty("ok", {"value": True})
+    assert not lacks_uncertainty("none", {"value": []})
