@@ -1,5 +1,5 @@
 import sys
 
-from rotcal.cli import console
+from rotcal.cli import script
 
-sys.exit(console())
+sys.exit(script())

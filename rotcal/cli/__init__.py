@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
         return _command(argv)
 
 
-def console() -> int:
+def script() -> int:
     """The `rotcal` command and `python -m rotcal`: the handlers stay until the process
     ends, so a signal in its last moments is noted, never a traceback or a kill."""
     install_signal_handlers()
