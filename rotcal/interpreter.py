@@ -235,6 +235,7 @@ class Interpreter:
 
     def _record_error(self, message: str) -> dict[str, Any]:
         """An error of the run's end (a write, the store), placed at the line reached."""
+        self._stop_machine()
         span = self.current.span if self.current is not None else self.program.unit.root.span
         error = {"message": message, "file": span.file, "line": span.line,
                  "column": span.column, "called_from": []}
@@ -257,9 +258,13 @@ class Interpreter:
         with contextlib.suppress(OSError):
             self.record.journal(event, **fields)
 
-    def _abort(self, exc: BaseException) -> dict[str, Any]:
+    def _stop_machine(self) -> None:
+        """Stop all motion, and say so in the journal: whenever a run does not complete."""
         self.machine.stop()
         self._journal_quietly("machine_stop")
+
+    def _abort(self, exc: BaseException) -> dict[str, Any]:
+        self._stop_machine()
         span = self.current.span if self.current is not None else ast.NO_SPAN
         if isinstance(exc, RunError | LocatedError):
             message, span = exc.message, exc.span
@@ -297,7 +302,8 @@ class Interpreter:
         for scope in self.scopes:
             for name, value in scope.variables.items():
                 shown = value_json(value, name)
-                if self.record.values.get(name) != shown:
+                reported = self.record.values.get(name, {})
+                if {k: reported.get(k) for k in shown} != shown:
                     kept.append({"name": name, "procedure": scope.procedure, **shown})
         return kept
 

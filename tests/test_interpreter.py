@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import math
 import tempfile
 from pathlib import Path
+from typing import Any
+from unittest import mock
 
 import pytest
-from hypothesis import settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
 
 from rotcal.check import check
+from rotcal.interpreter import RunOutcome
 from rotcal.loader import load_program
 from rotcal.store import SqliteStore
 from rotcal.vision import Region
@@ -564,7 +569,8 @@ def test_journal_events_inside_a_procedure_carry_the_chain(tmp_path: Path) -> No
 
 def test_an_aborted_run_keeps_its_values_marked_not_reported(tmp_path: Path) -> None:
     result, _ = _chain_run(tmp_path)
-    assert result["values"] == {"x": {"value": 3.0, "unit": "mm"}}  # reported: as before
+    assert {k: _shown(v) for k, v in result["values"].items()} == {
+        "x": {"value": 3.0, "unit": "mm"}}  # reported: as before
     assert result["unreported_values"] == [
         {"name": "y", "procedure": None, "value": 4.0, "unit": "mm"},
         {"name": "d", "procedure": "outer", "value": 300.0, "unit": "mm"},
@@ -624,3 +630,83 @@ report k
     outcome, _ = run_text(tmp_path / "c", program, store=store)
     assert "nominal_pixel_size" not in outcome.result["provenance"]
     assert outcome.result["values"]["k"]["value"] == pytest.approx(0.0011)
+
+
+_ENDING = """\
+program "ending"
+repeat 4 as i
+    rotate table to i * 90 deg
+    move X to 190 mm + i * 1 mm, Y to 280 mm, Z to 5 mm
+    capture
+    e = edge vertical
+end
+x = reading X
+report x
+check x within 193 mm ± 1 um
+save calibration origin (x, x, x), direction (0, 0, 1)
+"""
+
+
+class _FailingWrites:
+    """Every write of a run record (journal lines, images, result.json) counted; the n-th
+    fails once with a full disk."""
+
+    def __init__(self, fail_at: int | None) -> None:
+        self.fail_at = fail_at
+        self.count = 0
+        self.patches = contextlib.ExitStack()
+
+    def _counted(self, write: Any) -> Any:
+        def counted(*args: Any, **kwargs: Any) -> Any:
+            self.count += 1
+            if self.count == self.fail_at:
+                raise OSError(errno.ENOSPC, "No space left on device")
+            return write(*args, **kwargs)
+
+        return counted
+
+    def __enter__(self) -> _FailingWrites:
+        from rotcal import record
+
+        for owner, name in ((record.RunRecord, "journal"), (record.RunRecord, "save_image"),
+                            (record, "write_json_atomic")):
+            self.patches.enter_context(mock.patch.object(
+                owner, name, autospec=True, side_effect=self._counted(getattr(owner, name))))
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.patches.close()
+
+
+def _ending_run(folder: Path, fail_at: int | None) -> tuple[RunOutcome, FakeMachine, int]:
+    store = SqliteStore(folder / "store.sqlite")
+    with _FailingWrites(fail_at) as writes:
+        try:
+            outcome, machine = run_text(folder, _ENDING, store=store)
+        finally:
+            count = writes.count
+    return outcome, machine, count
+
+
+@given(data=st.data())
+def test_a_failed_write_at_any_write_leaves_a_true_record(data: st.DataObject) -> None:
+    """Issue 17: a full disk at any one write of the record. The run ends 0, 3 or 4; its
+    result.json is whole and its journal parses; the calibration is in the store exactly when
+    result.json says completed; a run that moved and did not complete stopped the machine."""
+    with tempfile.TemporaryDirectory() as clean:
+        _, _, writes = _ending_run(Path(clean), None)
+    fail_at = data.draw(st.integers(1, writes), label="failed write")
+    with tempfile.TemporaryDirectory() as name:
+        folder = Path(name)
+        outcome, machine, _ = _ending_run(folder, fail_at)
+        assert outcome.exit_code in (0, 3, 4)
+        result = result_json(folder)
+        lines = journal(folder)
+        completed = result["status"] == "completed"
+        assert SqliteStore(folder / "store.sqlite").has("ending") == completed
+        assert outcome.status == result["status"]
+        if not completed and machine.motion_calls():
+            assert ("stop",) in machine.calls
+        if not completed and result.get("error", {}).get("line"):
+            assert "No space left on device" in result["error"]["message"]
+        assert all(isinstance(line, dict) for line in lines)
