@@ -70,6 +70,14 @@ def stop_raising() -> None:
     _State.raising = False
 
 
+def ignore_signals() -> None:
+    """The command is done: a signal from now until the process exits is ignored, so the
+    exit status is its own. (Python restores the default handlers as it shuts down, and
+    library threads would take a signal merely blocked in the main thread.)"""
+    for s in SIGNALS:
+        signal.signal(s, signal.SIG_IGN)
+
+
 def noted() -> tuple[str, ...]:
     """The signals received so far, in order (raised or only noted)."""
     return tuple(_State.noted)

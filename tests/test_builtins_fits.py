@@ -34,7 +34,7 @@ report k, y0, u_um
 """)
     assert outcome.exit_code == 0
     values = outcome.result["values"]
-    assert values["k"] == {"value": pytest.approx(0.00115), "unit": "mm/px"}
+    assert (values["k"]["value"], values["k"]["unit"]) == (pytest.approx(0.00115), "mm/px")
     assert values["y0"]["value"] == pytest.approx(300.0)
     assert values["u_um"]["value"] == pytest.approx(0.0, abs=1e-6)
 

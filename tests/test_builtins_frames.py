@@ -75,8 +75,8 @@ q = to_table(p, axis, 90 deg)
 report p, q
 """, store=store)
     values = outcome.result["values"]
-    assert values["p"] == {"value": pytest.approx([205.8, 278.5, 0.0], abs=1e-12),
-                           "unit": "mm"}
+    assert values["p"]["value"] == pytest.approx([205.8, 278.5, 0.0], abs=1e-12)
+    assert values["p"]["unit"] == "mm"
     assert values["q"]["value"] == pytest.approx([0.0, -1.0, 10.3], abs=1e-12)
 
 

@@ -24,7 +24,7 @@ from tests.fakes import FakeMachine, FakeVision
 from tests.helpers import journal, result_json, run_text, write
 
 
-def _shown(entry: dict[str, object]) -> dict[str, object]:
+def _shown(entry: Any) -> dict[str, object]:
     """A reported value's figure and unit (its description and uncertainty left out)."""
     return {"value": entry["value"], "unit": entry["unit"]}
 
@@ -569,7 +569,9 @@ def test_journal_events_inside_a_procedure_carry_the_chain(tmp_path: Path) -> No
 
 def test_an_aborted_run_keeps_its_values_marked_not_reported(tmp_path: Path) -> None:
     result, _ = _chain_run(tmp_path)
-    assert {k: _shown(v) for k, v in result["values"].items()} == {
+    values = result["values"]
+    assert isinstance(values, dict)
+    assert {k: _shown(v) for k, v in values.items()} == {
         "x": {"value": 3.0, "unit": "mm"}}  # reported: as before
     assert result["unreported_values"] == [
         {"name": "y", "procedure": None, "value": 4.0, "unit": "mm"},

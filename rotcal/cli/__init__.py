@@ -13,8 +13,8 @@ import sys
 from rotcal.shutdown import (
     Interrupted,
     handling_signals,
+    ignore_signals,
     install_signal_handlers,
-    stop_raising,
 )
 
 SUBCOMMANDS = ("check", "run", "report", "edge", "focus", "sim")
@@ -49,7 +49,7 @@ def script() -> int:
     ends, so a signal in its last moments is noted, never a traceback or a kill."""
     install_signal_handlers()
     status = _command(None)
-    stop_raising()
+    ignore_signals()
     return status
 
 

@@ -117,10 +117,24 @@ def test_a_signal_at_any_moment_leaves_a_true_record(tmp_path_factory: pytest.Te
     assert "Traceback" not in stderr
 
 
+def _catches_sigterm(pid: int) -> bool:
+    """Whether the process has its handlers in place (Linux: SigCgt in /proc/PID/status)."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    caught = next(line.split()[1] for line in status.splitlines() if line.startswith("SigCgt"))
+    return bool(int(caught, 16) >> (signal.SIGTERM - 1) & 1)
+
+
 def test_an_interrupt_at_start_up_is_a_message_not_a_traceback(tmp_path: Path) -> None:
-    """Issue 17 item 4: SIGINT in the first second of start-up printed a traceback."""
-    for delay_s in (0.2, 0.5, 0.8):
+    """Issue 17 item 4: SIGINT in the first second of start-up (imports, the checker, the
+    machine's build) printed a traceback. From the moment rotcal's handlers are in place —
+    its first lines, before any heavy import — it is a message and exit 130."""
+    for delay_s in (0.0, 0.3):
         process, _, _ = _start(tmp_path / f"at-{delay_s}")
+        while process.poll() is None and not _catches_sigterm(process.pid):
+            time.sleep(0.001)
         time.sleep(delay_s)
         process.send_signal(signal.SIGINT)
         _, stderr = process.communicate(timeout=60)
