@@ -89,6 +89,14 @@ def _check_pixel_size(source: str, pixel_size_mm: float) -> None:
         raise MachineError(source, f"pixel size {pixel_size_mm} mm/px must be positive")
 
 
+def _opencv_error(device: str, doing: str, exc: cv2.error) -> MachineError:
+    """OpenCV's own exception (an assertion in C++) as a MachineError naming the device."""
+    lines = str(getattr(exc, "err", "") or exc).strip().splitlines()
+    reason = lines[0].lstrip("> ") if lines else "no reason given"
+    return MachineError(device, f"OpenCV failed {doing}: {reason}",
+                        hint="check the camera configuration and the images")
+
+
 class _ConfiguredCamera:
     """What every configured camera states: its frame shape and its nominal pixel size."""
 
@@ -124,13 +132,22 @@ class OpenCVCamera(_ConfiguredCamera):
     ) -> None:
         self.source = source
         self.device = f"camera {source!r}"
+        if isinstance(source, int) and not 0 <= source < 2**31:
+            # a negative index crashes some OpenCV builds outright
+            raise MachineError(self.device, "a device index must be from 0 to 2^31 - 1")
+        if isinstance(source, str) and not source:
+            raise MachineError(self.device, "an empty source names no camera",
+                               hint="give a device index, a URL or a video file")
         _check_pixel_size(self.device, pixel_size_mm)
         self._pixel_size_mm = pixel_size_mm
         self.orientation = orientation or ImageOrientation()
         if bit_depth not in (None, 8, 12, 16):
             raise MachineError(self.device, f"bit depth {bit_depth} is not 8, 12 or 16")
         self.exposure, self.gain, self.bit_depth = exposure, gain, bit_depth
-        self._capture = cv2.VideoCapture(source)
+        try:
+            self._capture = cv2.VideoCapture(source)
+        except cv2.error as exc:
+            raise _opencv_error(self.device, "to open it", exc) from None
         if not self._capture.isOpened():
             raise MachineError(
                 self.device, "cannot open",
@@ -155,7 +172,10 @@ class OpenCVCamera(_ConfiguredCamera):
         self._shape = self.orientation.shape(raw)
 
     def capture(self) -> Frame:
-        ok, image = self._capture.read()
+        try:
+            ok, image = self._capture.read()
+        except cv2.error as exc:
+            raise _opencv_error(self.device, "to read a frame", exc) from None
         if not ok or image is None:
             raise MachineError(
                 self.device, "delivered no frame",
@@ -188,7 +208,12 @@ def recorded_images(folder: Path) -> list[Path]:
     """The PNG/TIFF files of `folder`, in natural name order."""
     if not folder.is_dir():
         raise MachineError(f"replay camera {folder}", "is not a folder")
-    images = [p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file()]
+    try:
+        images = [p for p in folder.iterdir()
+                  if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file()]
+    except OSError as exc:
+        raise MachineError(f"replay camera {folder}", f"cannot list the folder: {exc.strerror}",
+                           hint="check that the folder can be read") from None
     if not images:
         raise MachineError(
             f"replay camera {folder}", "holds no PNG or TIFF images",
@@ -243,7 +268,10 @@ class ReplayCamera(_ConfiguredCamera):
         return Frame(pixels=pixels, bit_depth=depth)
 
     def _read(self, path: Path) -> tuple[Pixels, int]:
-        image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        try:
+            image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        except cv2.error as exc:  # e.g. a header claiming more pixels than OpenCV reads
+            raise _opencv_error(self.device, f"to read {path.name}", exc) from None
         if image is None:
             raise MachineError(self.device, f"cannot read {path.name}", hint="is it a valid image?")
         return to_grey(image, f"{self.device}: {path.name}")

@@ -8,11 +8,14 @@ reopened); a move, once commanded, fails at most `move_timeout_s` + 5 t_r after 
 (one poll of up to three reads in flight, then one reconnect and one stop).
 
 Any failure mid-move aborts the move: the driver commands a stop (reconnecting once if the
-link broke) and raises. The next call reconnects, with bounded retries, by itself.
+link broke) and raises, saying whether the stop was sent. The next call reconnects, with
+bounded retries, by itself. Whatever the socket or pymodbus raise (a reset, a broken pipe,
+a timeout, pymodbus's own exceptions) is a `MachineError` by the time it leaves here.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import time
@@ -34,6 +37,14 @@ from rotcal.machine import MachineError
 
 # pymodbus logs every timeout at ERROR; our MachineError already says it, once.
 logging.getLogger("pymodbus").addHandler(logging.NullHandler())
+
+# Bounds of the settings: past these a value is a mistake, and some would overflow the
+# socket's or the sleep's clock (a request timeout of 1e308 s does).
+MAX_REQUEST_TIMEOUT_S = 60.0
+MAX_MOVE_TIMEOUT_S = 3600.0
+MAX_RETRY_DELAY_S = 60.0
+MAX_POLL_INTERVAL_S = 1.0
+MAX_CONNECT_RETRIES = 100
 
 # Modbus exception codes (Modbus Application Protocol v1.1b3, sec. 7) and what to check.
 _EXCEPTION_TEXT: dict[int, tuple[str, str]] = {
@@ -80,6 +91,25 @@ class AngleLimits:
         return self.lower_deg <= angle_deg <= self.upper_deg
 
 
+def check_register_fit(registers: RegisterMap, limits: AngleLimits, speed_deg_s: float) -> None:
+    """Raise ValueError unless every angle within `limits`, and `speed_deg_s`, fit the
+    controller's 32-bit registers at its encoder resolution."""
+    for name, angle_deg in (("lower", limits.lower_deg), ("upper", limits.upper_deg)):
+        try:
+            registers.encode_angle(angle_deg)
+        except ValueError:
+            turns = 2**31 / registers.counts_per_turn
+            raise ValueError(
+                f"the {name} table limit {angle_deg:g} deg does not fit the controller's "
+                f"32-bit angle register ({registers.counts_per_turn} counts a turn reach "
+                f"±{turns:g} turns)") from None
+    try:
+        registers.encode_speed(speed_deg_s)
+    except ValueError:
+        raise ValueError(f"speed_deg_s {speed_deg_s:g} does not fit the controller's 32-bit "
+                         f"speed register at {registers.counts_per_turn} counts a turn") from None
+
+
 def check_target(device: str, angle_deg: float, limits: AngleLimits) -> None:
     """Refuse a non-finite target or one outside `limits`, before anything moves."""
     if not math.isfinite(angle_deg):
@@ -91,6 +121,12 @@ def check_target(device: str, angle_deg: float, limits: AngleLimits) -> None:
             f"[{limits.lower_deg:g}, {limits.upper_deg:g}] deg; nothing moved",
             hint="the machine configuration's table limits refuse it",
         )
+
+
+def is_host(host: str) -> bool:
+    """Whether `host` can name a controller: not empty (a socket would take "" for every
+    local address), no spaces, and within DNS's 253 characters."""
+    return 0 < len(host) <= 253 and not any(c.isspace() for c in host)
 
 
 @dataclass(frozen=True)
@@ -114,20 +150,28 @@ class ModbusTableSettings:
 
     def __post_init__(self) -> None:
         checks = (
+            (is_host(self.host), f"host {self.host!r} must name the controller (an IP "
+                                 "address or a host name)"),
             (1 <= self.port <= 65535, f"port {self.port} is outside 1..65535"),
             (0 <= self.device_id <= 255, f"device_id {self.device_id} is outside 0..255"),
             (self.speed_deg_s > 0, "speed_deg_s must be positive"),
-            (self.request_timeout_s > 0, "request_timeout_s must be positive"),
-            (self.move_timeout_s > 0, "move_timeout_s must be positive"),
-            (self.connect_retries >= 1, "connect_retries must be at least 1"),
-            (self.retry_delay_s >= 0, "retry_delay_s must not be negative"),
-            (self.poll_interval_s > 0, "poll_interval_s must be positive"),
+            (0 < self.request_timeout_s <= MAX_REQUEST_TIMEOUT_S,
+             f"request_timeout_s must be above 0 and at most {MAX_REQUEST_TIMEOUT_S:g} s"),
+            (0 < self.move_timeout_s <= MAX_MOVE_TIMEOUT_S,
+             f"move_timeout_s must be above 0 and at most {MAX_MOVE_TIMEOUT_S:g} s"),
+            (1 <= self.connect_retries <= MAX_CONNECT_RETRIES,
+             f"connect_retries must be from 1 to {MAX_CONNECT_RETRIES}"),
+            (0 <= self.retry_delay_s <= MAX_RETRY_DELAY_S,
+             f"retry_delay_s must be from 0 to {MAX_RETRY_DELAY_S:g} s"),
+            (0 < self.poll_interval_s <= MAX_POLL_INTERVAL_S,
+             f"poll_interval_s must be above 0 and at most {MAX_POLL_INTERVAL_S:g} s"),
             (self.in_position_tolerance_deg >= 0, "in_position_tolerance_deg is negative"),
             (self.limits.contains(self.home_deg), "home_deg is outside the limits"),
         )
         for ok, message in checks:
             if not ok:
                 raise ValueError(message)
+        check_register_fit(self.registers, self.limits, self.speed_deg_s)
 
     @property
     def connect_bound_s(self) -> float:
@@ -173,7 +217,7 @@ class ModbusTable:
         """Connect with bounded retries and write the configured speed."""
         s = self.settings
         for attempt in range(1, s.connect_retries + 1):
-            if self._client.connect():
+            if self._open():
                 self._write(s.registers.speed_register, s.registers.encode_speed(s.speed_deg_s))
                 return
             if attempt < s.connect_retries:
@@ -186,7 +230,8 @@ class ModbusTable:
         )
 
     def close(self) -> None:
-        self._client.close()
+        with contextlib.suppress(OSError):  # a socket that is gone already
+            self._client.close()
 
     def __enter__(self) -> ModbusTable:
         return self
@@ -214,10 +259,10 @@ class ModbusTable:
             self._write(regs.command_register, [Command.MOVE])
             self._wait_in_position(target_counts, angle_deg)
         except MachineError as exc:
-            stopped = self._stop_after_failure(reconnect=isinstance(exc, _LinkError))
+            stop = self._stop_after_failure(reconnect=isinstance(exc, _LinkError))
             raise MachineError(
                 self.device,
-                f"{exc.message} during the move to {angle_deg:g} deg; {stopped}",
+                f"{exc.message} during the move to {angle_deg:g} deg; {stop}",
                 hint=exc.hint,
             ) from exc
         finally:
@@ -319,16 +364,26 @@ class ModbusTable:
             time.sleep(min(s.poll_interval_s, remaining_s))
 
     def _stop_after_failure(self, *, reconnect: bool) -> str:
-        """Best-effort stop after a failed move: one reconnect if the link broke, no retries."""
+        """Best-effort stop after a failed move: one reconnect if the link broke, no retries.
+        Returns what happened, for the error message: "stop sent" or "stop not sent: …"."""
         if reconnect:
-            self._client.close()
-            if not self._client.connect():
-                return "could not reconnect to command a stop: stop the table at the controller"
+            self.close()
+            if not self._open():
+                return "stop not sent: cannot reconnect; stop the table at the controller"
         try:
             self.stop()
-        except MachineError:
-            return "could not command a stop: stop the table at the controller"
-        return "stop commanded"
+        except MachineError as exc:
+            return f"stop not sent: {exc.message}; stop the table at the controller"
+        return "stop sent"
+
+    def _open(self) -> bool:
+        """One connection attempt. pymodbus reports most failures by returning False; a
+        host name it cannot encode or resolve may raise instead."""
+        try:
+            return bool(self._client.connect())
+        except (OSError, UnicodeError, ValueError):
+            self.close()
+            return False
 
     def _ensure_connected(self) -> None:
         if not self._client.connected:
@@ -342,7 +397,7 @@ class ModbusTable:
                 reg.address, count=reg.words, device_id=self.settings.device_id
             ),
         )
-        registers: list[int] = list(response.registers)
+        registers: list[int] = list(getattr(response, "registers", None) or [])
         if len(registers) != reg.words:
             raise MachineError(
                 self.device,
@@ -376,8 +431,10 @@ class ModbusTable:
         self._ensure_connected()
         try:
             return request()
-        except ModbusException as exc:
-            self._client.close()  # a late answer must not be taken for the next one
+        except (ModbusException, OSError) as exc:
+            # pymodbus turns some socket errors into its own and lets others through (a
+            # reset while it waits for the answer): both are the link failing
+            self.close()  # a late answer must not be taken for the next one
             raise self._link_error(verb, reg, exc) from exc
 
     def _check_response(self, response: Any, verb: str, reg: Register) -> None:
@@ -390,11 +447,12 @@ class ModbusTable:
             hint=hint,
         )
 
-    def _link_error(self, verb: str, reg: Register, exc: ModbusException) -> _LinkError:
+    def _link_error(self, verb: str, reg: Register, exc: Exception) -> _LinkError:
         s = self.settings
-        lost = isinstance(exc, ConnectionException)
+        lost = isinstance(exc, ConnectionException) or (
+            isinstance(exc, OSError) and not isinstance(exc, TimeoutError))
         if lost:
-            what = f"connection lost {verb} {reg.describe()}"
+            what = f"connection lost {verb} {reg.describe()}{_os_reason(exc)}"
         else:
             what = f"no answer within {s.request_timeout_s:g} s {verb} {reg.describe()}"
         return _LinkError(
@@ -404,6 +462,13 @@ class ModbusTable:
             f"and that device id {s.device_id} is right",
             connection_lost=lost,
         )
+
+
+def _os_reason(exc: Exception) -> str:
+    """The operating system's words for a socket error (": connection reset by peer")."""
+    if isinstance(exc, OSError) and exc.strerror:
+        return f": {exc.strerror[0].lower()}{exc.strerror[1:]}"
+    return ""
 
 
 class _LinkError(MachineError):

@@ -37,6 +37,7 @@ from rotcal.drivers.modbus_registers import (
 from rotcal.machine import MachineError
 
 _THREAD_TIMEOUT_S = 5.0
+MAX_TIME_SCALE = 1000.0  # real seconds per simulated second; beyond, a move never ends
 _T = TypeVar("_T")
 
 
@@ -83,8 +84,8 @@ class SimTableServer:
         device_id: int = 1,
         time_scale: float = 1.0,
     ) -> None:
-        if time_scale < 0:
-            raise ValueError("time_scale must not be negative")
+        if not 0 <= time_scale <= MAX_TIME_SCALE:  # NaN fails this too
+            raise ValueError(f"time_scale {time_scale} must be from 0 to {MAX_TIME_SCALE:g}")
         self.table = table
         self.host = host
         self.registers = registers or RegisterMap()

@@ -16,7 +16,8 @@ from typing import Any
 
 from rotcal.drivers.config import ConfigError, load_machine_config
 from rotcal.drivers.modbus_registers import RegisterMap
-from rotcal.drivers.sim_table import SimTableServer
+from rotcal.drivers.modbus_table import is_host
+from rotcal.drivers.sim_table import MAX_TIME_SCALE, SimTableServer
 from rotcal.drivers.virtual import (
     EXAMPLE_SCENE,
     SceneError,
@@ -81,8 +82,12 @@ def run(args: argparse.Namespace) -> int:
 def _server(args: argparse.Namespace) -> SimTableServer:
     if not 0 <= (args.port if args.port is not None else 0) <= 65535:
         raise ValueError(f"--port {args.port} is outside 0..65535")
-    if args.time_scale < 0:
-        raise ValueError(f"--time-scale {args.time_scale} must not be negative")
+    if not 0 <= args.time_scale <= MAX_TIME_SCALE:  # NaN fails this too
+        raise ValueError(f"--time-scale {args.time_scale} must be a number from 0 to "
+                         f"{MAX_TIME_SCALE:g} (real seconds per simulated second)")
+    if not is_host(args.host):
+        raise ValueError(f"--host {args.host!r} must name an address of this computer to "
+                         "listen on (e.g. 127.0.0.1); an empty one would mean every address")
     registers, device_id, port = RegisterMap(), 1, DEFAULT_PORT
     if args.machine is not None:
         modbus = load_machine_config(Path(args.machine)).spec.table.modbus

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import struct
+import zlib
 from pathlib import Path
 
 import cv2
@@ -180,3 +182,29 @@ def test_an_exposure_the_backend_cannot_set_is_an_error(tmp_path: Path) -> None:
 def test_a_camera_that_cannot_open_is_an_error(tmp_path: Path) -> None:
     with pytest.raises(MachineError, match="cannot open"):
         OpenCVCamera(str(tmp_path / "missing.avi"), pixel_size_mm=K_MM)
+
+
+def png_header_only(width: int, height: int) -> bytes:
+    """A PNG that claims `width` x `height` pixels and holds almost none."""
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        body = kind + data
+        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body))
+
+    header = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header)
+            + chunk(b"IDAT", zlib.compress(b"\x00" * 10)) + chunk(b"IEND", b""))
+
+
+def test_an_image_opencv_refuses_to_decode_is_a_machine_error(tmp_path: Path) -> None:
+    """10^10 claimed pixels: OpenCV raises its own cv2.error, which must not leak."""
+    (tmp_path / "1.png").write_bytes(png_header_only(100_000, 100_000))
+    with pytest.raises(MachineError, match=r"OpenCV failed to read 1\.png: pixels <="):
+        ReplayCamera(tmp_path, pixel_size_mm=K_MM)
+
+
+@pytest.mark.parametrize("source", [-1, 2**31, ""])
+def test_a_source_that_names_no_camera_is_refused_before_opencv_sees_it(
+        source: int | str) -> None:
+    # a negative index crashes this OpenCV build (a segmentation fault); 2^31 is its cv2.error
+    with pytest.raises(MachineError, match=r"device index must be from 0|names no camera"):
+        OpenCVCamera(source, pixel_size_mm=K_MM)

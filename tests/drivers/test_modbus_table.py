@@ -8,6 +8,7 @@ loaded test machine's thread scheduling.
 
 from __future__ import annotations
 
+import errno
 import math
 import socket
 import threading
@@ -18,7 +19,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from rotcal.drivers.modbus_registers import RegisterMap, Status
+from rotcal.drivers.modbus_registers import Command, RegisterMap, Status
 from rotcal.drivers.modbus_table import AngleLimits, ModbusTable, ModbusTableSettings
 from rotcal.drivers.sim_table import Fault, SimTableServer
 from rotcal.machine import MachineError, RotaryTable
@@ -160,7 +161,7 @@ def test_a_move_that_does_not_arrive_in_time_times_out_and_stops(
     with ModbusTable(fast_settings(server.port, move_timeout_s=0.2)) as driver:
         fails_within(
             driver.settings.move_bound_s,
-            r"not in position after 0\.2 s: status .* reads moving.*stop commanded",
+            r"not in position after 0\.2 s: status .* reads moving.*; stop sent",
             lambda: driver.rotate_to(180.0),  # needs 1 s
         )
         assert driver.status() is Status.STOPPED
@@ -191,7 +192,7 @@ def test_exception_response(driver: ModbusTable, server: SimTableServer) -> None
         r"exception response 'server device failure' \(code 4\) reading (status|actual angle)",
         lambda: driver.rotate_to(90.0),
     )
-    assert "could not command a stop" in error.message
+    assert "stop not sent: exception response" in error.message
     server.clear()
     driver.rotate_to(0.0)
 
@@ -211,7 +212,7 @@ def test_connection_dropped_mid_move(
         driver.settings.move_bound_s, r"connection lost reading .*\(holding register \d+",
         lambda: driver.rotate_to(90.0),
     )
-    assert "stop commanded" in error.message
+    assert "; stop sent" in error.message
     assert server.snapshot()[0] is Status.STOPPED
     assert 0.0 < table.read_angle() < 90.0
     assert driver.read_angle() == table.read_angle()
@@ -262,3 +263,98 @@ def test_describe_names_the_address_and_map(driver: ModbusTable) -> None:
     assert described["driver"] == "modbus"
     assert described["registers"]["actual_angle"] == 2
     assert described["limits_deg"] == [-370.0, 370.0]
+
+
+# -- socket errors pymodbus lets through (issue 17, item 3) ------------------------------
+
+
+class _Answer:
+    """A register response as pymodbus hands it back."""
+
+    def __init__(self, registers: list[int]) -> None:
+        self.registers = registers
+
+    def isError(self) -> bool:  # pymodbus names it so
+        return False
+
+
+class SocketFailingClient:
+    """pymodbus's client as the driver uses it, over a socket that fails mid-move: it
+    answers like a turning table until the first read after the move command, which raises
+    `error` as pymodbus's recv lets it through; a reconnection then succeeds only if
+    `reconnects`. It keeps every write, so a test sees whether the stop went out."""
+
+    def __init__(self, error: OSError, *, reconnects: bool) -> None:
+        self.error, self.reconnects = error, reconnects
+        self.connected = False
+        self.failed = False
+        self.writes: list[tuple[int, list[int]]] = []
+
+    def connect(self) -> bool:
+        self.connected = not self.failed or self.reconnects
+        return self.connected
+
+    def close(self) -> None:
+        self.connected = False
+
+    def read_holding_registers(self, address: int, *, count: int, device_id: int) -> _Answer:
+        regs = RegisterMap()
+        if (regs.command, [Command.MOVE]) in self.writes and not self.failed:
+            self.failed = True
+            raise self.error
+        return _Answer([Status.MOVING] if address == regs.status else [0] * count)
+
+    def write_registers(self, address: int, values: list[int], *, device_id: int) -> _Answer:
+        self.writes.append((address, values))
+        return _Answer([])
+
+
+SOCKET_ERRORS = (
+    (ConnectionResetError(errno.ECONNRESET, "Connection reset by peer"),
+     "connection lost reading .*: connection reset by peer"),
+    (BrokenPipeError(errno.EPIPE, "Broken pipe"), "connection lost reading .*: broken pipe"),
+    (ConnectionRefusedError(errno.ECONNREFUSED, "Connection refused"),
+     "connection lost reading .*: connection refused"),
+    (ConnectionAbortedError(errno.ECONNABORTED, "Software caused connection abort"),
+     "connection lost reading .*: software caused connection abort"),
+    (OSError(errno.EHOSTUNREACH, "No route to host"), "connection lost reading .*: no route"),
+    (TimeoutError("timed out"), r"no answer within 0\.2 s reading"),  # socket.timeout
+)
+
+
+@pytest.mark.parametrize(("error", "words"), SOCKET_ERRORS)
+@pytest.mark.parametrize("reconnects", [True, False])
+def test_a_socket_error_mid_move_is_a_machine_error_that_says_whether_the_stop_was_sent(
+    error: OSError, words: str, reconnects: bool
+) -> None:
+    driver = ModbusTable(fast_settings(free_port()))
+    client = SocketFailingClient(error, reconnects=reconnects)
+    driver._client = client
+    with pytest.raises(MachineError, match=words) as caught:
+        driver.rotate_to(90.0)
+    stop = (RegisterMap().command, [Command.STOP])
+    if reconnects:
+        assert caught.value.message.endswith("during the move to 90 deg; stop sent")
+        assert client.writes[-1] == stop
+    else:
+        assert caught.value.message.endswith(
+            "during the move to 90 deg; stop not sent: cannot reconnect; "
+            "stop the table at the controller")
+        assert stop not in client.writes
+
+
+@pytest.mark.parametrize(("overrides", "words"), [
+    ({"host": ""}, "host '' must name the controller"),
+    ({"host": "controller 1"}, "must name the controller"),
+    ({"request_timeout_s": 1e308}, "request_timeout_s must be above 0 and at most 60 s"),
+    ({"request_timeout_s": math.nan}, "request_timeout_s must be above 0"),
+    ({"move_timeout_s": 1e308}, "move_timeout_s must be above 0 and at most 3600 s"),
+    ({"retry_delay_s": 1e308}, "retry_delay_s must be from 0 to 60 s"),
+    ({"poll_interval_s": math.inf}, "poll_interval_s must be above 0 and at most 1 s"),
+    ({"limits": AngleLimits(-1e9, 1e9)}, "lower table limit -1e[+]09 deg does not fit"),
+    ({"speed_deg_s": 1e12}, "speed_deg_s 1e[+]12 does not fit"),
+])
+def test_settings_a_socket_or_a_register_cannot_take_are_refused(
+        overrides: dict[str, object], words: str) -> None:
+    with pytest.raises(ValueError, match=words):
+        fast_settings(5020, **overrides)

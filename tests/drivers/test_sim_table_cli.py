@@ -9,12 +9,15 @@ import sys
 import threading
 from pathlib import Path
 
+import pytest
+
 from rotcal.drivers.modbus_table import ModbusTable
 
-from .test_modbus_table import fast_settings, on_a_count
+from .test_modbus_table import fails_within, fast_settings, on_a_count
 
 MACHINES = Path(__file__).resolve().parents[2] / "programs" / "machines"
 PROCESS_TIMEOUT_S = 120.0  # a guard against a hang only: start-up under load can take long
+REFUSAL_TIMEOUT_S = 30.0  # a refusal comes at start-up; past this, the server is serving
 
 
 def rotcal(*args: str, sigint_ignored: bool = False) -> subprocess.Popen[str]:
@@ -64,3 +67,52 @@ def test_a_bad_scene_is_one_line_on_stderr_and_exit_1(tmp_path: Path) -> None:
     assert "missing.toml" in err
     assert "Traceback" not in err
     assert err.count("\n") == 1
+
+
+def test_a_served_table_killed_mid_move_is_a_machine_error_saying_no_stop_was_sent() -> None:
+    """The controller dies (SIGKILL) while the table turns: the driver's next poll meets a
+    reset connection, which must end the move as a MachineError whose message says the
+    stop could not be sent, within the driver's bound (issue 17, item 3)."""
+    process = rotcal("sim", "table", "--port", "0", "--time-scale", "1")
+    watchdog = threading.Timer(PROCESS_TIMEOUT_S, process.kill)
+    watchdog.start()
+    try:
+        assert process.stdout is not None
+        line = process.stdout.readline()
+        found = re.search(r"serving the virtual rotary table on 127\.0\.0\.1:(\d+)", line)
+        assert found, line + (process.stderr.read() if process.stderr else "")
+        driver = ModbusTable(fast_settings(int(found.group(1)), move_timeout_s=10.0))
+        driver.connect()
+        threading.Timer(0.3, process.kill).start()  # the move to 180 deg takes 2.2 s
+        error = fails_within(driver.settings.move_bound_s, r"connection lost .* during the "
+                             r"move to 180 deg; stop not sent: ",
+                             lambda: driver.rotate_to(180.0))
+        # why not: the reconnection failed, or (the dying process's port still open a
+        # moment) the stop met a reset connection
+        assert error.message.endswith("; stop the table at the controller")
+        driver.close()
+    finally:
+        watchdog.cancel()
+        if process.poll() is None:
+            process.kill()
+        process.communicate(timeout=PROCESS_TIMEOUT_S)
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["--time-scale", "nan"], r"--time-scale nan must be a number from 0 to 1000"),
+    (["--time-scale", "1e308"], r"--time-scale 1e\+308 must be a number from 0 to 1000"),
+    (["--host", ""], r"--host '' must name an address of this computer"),
+])
+def test_a_time_scale_or_host_that_means_nothing_is_refused(args: list[str], words: str) -> None:
+    """A child process, so that one accepted by mistake serves (and is killed) rather than
+    blocking the test run for ever."""
+    process = rotcal("sim", "table", "--port", "0", *args)
+    try:
+        out, err = process.communicate(timeout=REFUSAL_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.communicate()
+        pytest.fail(f"rotcal sim table {' '.join(args)} was accepted and served")
+    assert process.returncode == 1
+    assert out == ""
+    assert re.match(rf"rotcal sim table: error: {words}", err), err
