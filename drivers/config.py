@@ -2,7 +2,9 @@
 
 A configuration says which driver serves each part, where it is, and its limits, speeds and
 timeouts; `programs/machines/*.toml` are commented examples and docs/drivers.md the full
-format. Unknown keys and bad values are a `ConfigError` naming the file and the key.
+format. Unknown keys and bad values are a `ConfigError` naming the file and the key; every
+number has a range (docs/drivers.md), so that a mistaken 1e308 is refused on load rather than
+overflowing a socket's timeout mid-run, and the file is bounded (`CONFIG_LIMITS`).
 
 Composition, not inheritance: the virtual parts come from one `VirtualMachine` (built from
 the scene), the others from their drivers. When the table is real (Modbus) and the camera
@@ -20,18 +22,26 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from rotcal.drivers.cameras import ImageOrientation, OpenCVCamera, ReplayCamera
 from rotcal.drivers.modbus_registers import DEFAULT_COUNTS_PER_TURN, RegisterMap
 from rotcal.drivers.modbus_table import (
+    MAX_CONNECT_RETRIES,
+    MAX_MOVE_TIMEOUT_S,
+    MAX_POLL_INTERVAL_S,
+    MAX_REQUEST_TIMEOUT_S,
+    MAX_RETRY_DELAY_S,
     AngleLimits,
     ModbusTable,
     ModbusTableSettings,
+    check_register_fit,
     check_target,
+    is_host,
 )
-from rotcal.drivers.toml_input import first_error, load_toml
+from rotcal.drivers.toml_input import InputLimits, first_error, load_toml, read_input
 from rotcal.drivers.virtual import Scene, VirtualMachine, load_scene
+from rotcal.drivers.virtual.machine import decimation_problem
 from rotcal.drivers.virtual.scene import CmmSpec
 from rotcal.machine import (
     AXIS_NAMES,
@@ -43,10 +53,9 @@ from rotcal.machine import (
     RotaryTable,
 )
 
-Positive = Annotated[float, Field(gt=0.0)]
-NonNegative = Annotated[float, Field(ge=0.0)]
 Address = Annotated[int, Field(ge=0, le=65534)]
 ImageAxis = Literal["+Y", "-Y", "+Z", "-Z"]
+CONFIG_LIMITS = InputLimits("machine configuration")
 
 
 class ConfigError(Exception):
@@ -54,7 +63,7 @@ class ConfigError(Exception):
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
 
 
 class RegistersSection(_Section):
@@ -80,20 +89,29 @@ class ModbusSection(_Section):
     host: str = "127.0.0.1"
     port: Annotated[int, Field(ge=1, le=65535)] = 502
     device_id: Annotated[int, Field(ge=0, le=255)] = 1
-    request_timeout_s: Positive = 1.0
-    connect_retries: Annotated[int, Field(ge=1, le=100)] = 3
-    retry_delay_s: NonNegative = 0.5
-    poll_interval_s: Positive = 0.02
-    in_position_tolerance_deg: NonNegative = 0.01
+    request_timeout_s: Annotated[float, Field(gt=0.0, le=MAX_REQUEST_TIMEOUT_S)] = 1.0
+    connect_retries: Annotated[int, Field(ge=1, le=MAX_CONNECT_RETRIES)] = 3
+    retry_delay_s: Annotated[float, Field(ge=0.0, le=MAX_RETRY_DELAY_S)] = 0.5
+    poll_interval_s: Annotated[float, Field(gt=0.0, le=MAX_POLL_INTERVAL_S)] = 0.02
+    in_position_tolerance_deg: Annotated[float, Field(ge=0.0, le=1.0)] = 0.01
     registers: RegistersSection = RegistersSection()
+
+    @field_validator("host")
+    @classmethod
+    def _names_a_host(cls, host: str) -> str:
+        if not is_host(host):
+            raise ValueError("must name the controller: an IP address or a host name, "
+                             "without spaces (an empty host would mean this computer)")
+        return host
 
 
 class TableSection(_Section):
     driver: Literal["virtual", "modbus"] = "virtual"
     limits_deg: tuple[float, float] = (-360.0, 360.0)
     home_deg: float = 0.0
-    speed_deg_s: Positive = 30.0  # written to a Modbus controller (the virtual one: the scene's)
-    move_timeout_s: Positive = 60.0
+    # written to a Modbus controller (the virtual one: the scene's)
+    speed_deg_s: Annotated[float, Field(gt=0.0, le=3600.0)] = 30.0
+    move_timeout_s: Annotated[float, Field(gt=0.0, le=MAX_MOVE_TIMEOUT_S)] = 60.0
     modbus: ModbusSection | None = None
 
     @model_validator(mode="after")
@@ -105,6 +123,9 @@ class TableSection(_Section):
             raise ValueError(f"home_deg {self.home_deg} is outside limits_deg")
         if (self.driver == "modbus") != (self.modbus is not None):
             raise ValueError("[table.modbus] is needed for driver = \"modbus\" and only then")
+        if self.modbus is not None:
+            check_register_fit(self.modbus.registers.register_map(), self.limits(),
+                               self.speed_deg_s)
         return self
 
     def limits(self) -> AngleLimits:
@@ -133,6 +154,17 @@ class OpenCVSection(_Section):
     gain: float | None = None
     bit_depth: Literal[8, 12, 16] | None = None  # significant bits, when not the pixel type's
 
+    @field_validator("source")
+    @classmethod
+    def _names_a_camera(cls, source: int | str) -> int | str:
+        if isinstance(source, int) and not 0 <= source < 2**31:
+            # a negative index crashes some OpenCV builds outright
+            raise ValueError("a device index must be from 0 to 2^31 - 1")
+        if source == "":
+            raise ValueError("an empty source names no camera: give a device index, a URL "
+                             "or a video file")
+        return source
+
 
 class ReplaySection(_Section):
     folder: str  # relative to the configuration file
@@ -141,10 +173,12 @@ class ReplaySection(_Section):
 
 class CameraSection(_Section):
     driver: Literal["virtual", "opencv", "replay"] = "virtual"
-    pixel_size_mm: Positive | None = None  # nominal k; the virtual camera's is the scene's
+    # nominal k; the virtual camera's is the scene's
+    pixel_size_mm: Annotated[float, Field(gt=0.0, le=0.1)] | None = None
     # the lens's data sheet, for the autofocus; the virtual camera's come from the scene
-    depth_of_field_mm: Positive | None = None
-    in_focus_blur_px: Positive | None = None  # blur σ at best focus, in nominal pixels
+    depth_of_field_mm: Annotated[float, Field(gt=0.0, le=100.0)] | None = None
+    # blur σ at best focus, in nominal pixels
+    in_focus_blur_px: Annotated[float, Field(gt=0.0, le=100.0)] | None = None
     u_axis: ImageAxis = "-Y"  # the machine direction image columns grow along
     v_axis: ImageAxis = "-Z"  # and rows
     opencv: OpenCVSection | None = None
@@ -195,7 +229,7 @@ class MachineConfig:
 
 def parse_machine_config(text: str, source: Path) -> MachineConfig:
     """Check a configuration given as TOML text; `source` names it and anchors paths."""
-    raw = load_toml(text, source, ConfigError)
+    raw = load_toml(text, source, ConfigError, CONFIG_LIMITS)
     try:
         spec = MachineSection.model_validate(raw)
     except ValidationError as exc:
@@ -206,11 +240,7 @@ def parse_machine_config(text: str, source: Path) -> MachineConfig:
 
 def load_machine_config(path: str | Path) -> MachineConfig:
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p}: cannot read: {exc}") from None
-    return parse_machine_config(text, p)
+    return parse_machine_config(read_input(p, CONFIG_LIMITS, ConfigError), p)
 
 
 # -- guards and adapters the composition puts between the program and the drivers ---------
@@ -390,7 +420,7 @@ class ComposedMachine:
             close()
 
 
-def _scene_for(config: MachineConfig, scene: Scene | None) -> Scene | None:
+def scene_for(config: MachineConfig, scene: Scene | None = None) -> Scene | None:
     """The scene given, else the configuration's [virtual] scene, else none."""
     if scene is not None:
         return scene
@@ -439,7 +469,7 @@ def checker_limits(config: MachineConfig, scene: Scene | None = None) -> dict[st
     """The axes' limits for the static checker, without building or connecting anything:
     the virtual travel (from the scene, as `build_machine` picks it; without one, the
     virtual CMM's default travel) within `limits_mm`."""
-    chosen = _scene_for(config, scene)
+    chosen = scene_for(config, scene)
     cmm = chosen.spec.cmm if chosen is not None else CmmSpec()
     travel = (cmm.x_range, cmm.y_range, cmm.z_range)
     configured = config.spec.axes.limits_by_axis()
@@ -456,10 +486,14 @@ def build_machine(
     configuration's [virtual] scene (without either: a ConfigError; the built-in example
     scene is used only when given), and `decimation` its [virtual] decimation."""
     spec = config.spec
-    chosen_scene = _scene_for(config, scene)
+    chosen_scene = scene_for(config, scene)
     if chosen_scene is None:
         raise ConfigError(f"{config.source}: no scene for the virtual parts: set [virtual] "
                           "scene, or give one (rotcal run --scene FILE, or --scene example)")
+    if decimation is None:
+        problem = decimation_problem(chosen_scene, spec.virtual.decimation)
+        if problem is not None:
+            raise ConfigError(f"{config.source}: key 'virtual.decimation': {problem}")
     vm = VirtualMachine(chosen_scene, decimation=decimation or spec.virtual.decimation)
     axes: LinearAxes = LimitedAxes(vm.axes, spec.axes.limits_by_axis())
     stoppers: list[Callable[[], None]] = [vm.stop]

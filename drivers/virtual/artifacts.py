@@ -19,7 +19,8 @@ from rotcal.drivers.virtual.bodies import Body, ConvexPolyhedron, Cylinder, Face
 from rotcal.drivers.virtual.texture import face_offset_texels
 from rotcal.drivers.virtual.world import ArtifactModel, Placement
 
-PositiveMm = Annotated[float, Field(gt=0.0, le=500.0)]
+PositiveMm = Annotated[float, Field(ge=0.001, le=500.0)]  # from 1 µm
+OnTableMm = Annotated[float, Field(ge=-1000.0, le=1000.0)]  # the largest table's radius
 _FOOTPRINT_SAMPLES = 256  # polygon standing for a round footprint (overlap check only)
 
 
@@ -33,7 +34,7 @@ class ArtifactSpec(Spec, ArtifactModel):
     KIND: ClassVar[str]
     kind: str
     name: str = Field(min_length=1)
-    position: tuple[float, float] = (0.0, 0.0)  # mm from O_R in the table frame at angle 0
+    position: tuple[OnTableMm, OnTableMm] = (0.0, 0.0)  # mm from O_R, table frame at angle 0
     yaw_deg: float = Field(default=0.0, ge=-180.0, le=180.0)
     albedo: float = Field(default=1.0, gt=0.0, le=1.0)
     texture_rms: float = Field(default=0.05, ge=0.0, le=0.3)

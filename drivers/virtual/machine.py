@@ -41,13 +41,26 @@ def build_world(scene: Scene, pixel_mm: float) -> World:
         artifacts=artifacts, lighting=lighting, machine_seed=scene.seeds.machine)
 
 
+MIN_SENSOR_PX = 16  # the smallest decimated sensor side
+
+
+def decimation_problem(scene: Scene, decimation: int) -> str | None:
+    """Why `decimation` cannot serve the scene's camera, or None if it can."""
+    camera = scene.spec.camera
+    largest = min(camera.width_px, camera.height_px) // MIN_SENSOR_PX
+    if 1 <= decimation <= largest:
+        return None
+    return (f"decimation {decimation} leaves no usable sensor of the scene's "
+            f"{camera.width_px} x {camera.height_px} px: it must be from 1 to {largest}")
+
+
 class VirtualMachine:
     """Implements rotcal.machine.Machine. `decimation` d > 1: a d× smaller sensor, same field."""
 
     def __init__(self, scene: Scene, decimation: int = 1) -> None:
-        if decimation < 1 or scene.spec.camera.width_px // decimation < 16 \
-                or scene.spec.camera.height_px // decimation < 16:
-            raise ValueError(f"decimation {decimation} leaves no usable sensor")
+        problem = decimation_problem(scene, decimation)
+        if problem is not None:
+            raise ValueError(problem)
         s = scene.spec
         self._scene = scene
         self._decimation = decimation

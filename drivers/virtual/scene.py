@@ -3,6 +3,11 @@
 `load_scene(path)` reads and checks a file; every problem is a `SceneError` naming the file
 and the key (`FILE: key 'axis.direction': ...`). A key left out takes the default shown in
 `EXAMPLE_SCENE`, which is itself a valid scene (the one `rotcal sim scene --example` prints).
+Every number has a range a machine can have (a table of them is in docs/virtual-machine.md):
+past it, the simulation's arithmetic would overflow or lose every digit, so it is refused
+here with the key's name rather than met as an internal error mid-run. The file itself is
+bounded (`SCENE_LIMITS`, `MAX_OBJECTS`) and checked in order, so the first error is found
+without building what follows it.
 """
 
 from __future__ import annotations
@@ -15,9 +20,9 @@ from pathlib import Path
 from typing import Annotated, Any, NoReturn
 
 import numpy as np
-from pydantic import Field, ValidationError, field_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 
-from rotcal.drivers.toml_input import first_error, load_toml
+from rotcal.drivers.toml_input import InputLimits, first_error, load_toml, read_input
 from rotcal.drivers.virtual import polygons as pg
 from rotcal.drivers.virtual.artifacts import ARTIFACT_KINDS, ArtifactSpec, Cuboid, Spec
 from rotcal.drivers.virtual.optics import na_from_depth_of_field
@@ -25,9 +30,13 @@ from rotcal.drivers.virtual.rng import Seeds
 
 PAPER_ORIGIN_MM = (204.8328, 278.4686, -10.2804)
 MAX_TILT_DEG = 1.0  # beyond this the table is not "adjusted parallel to Z" (paper, sec. 3)
+SCENE_LIMITS = InputLimits("scene")
+MAX_OBJECTS = 64  # artifacts on one table
+REACH_MM = 10_000.0  # every machine coordinate lies within 10 m of the machine's zero
 Fraction = Annotated[float, Field(ge=0.0, le=1.0)]
-NonNegative = Annotated[float, Field(ge=0.0)]
-Positive = Annotated[float, Field(gt=0.0)]
+Coordinate = Annotated[float, Field(ge=-REACH_MM, le=REACH_MM)]  # mm
+Seconds = Annotated[float, Field(ge=0.0, le=60.0)]  # a settling or frame time
+Micrometres = Annotated[float, Field(ge=0.0, le=1000.0)]  # an error's size, µm
 
 
 class SceneError(Exception):
@@ -38,7 +47,7 @@ Fail = Callable[[str, str], NoReturn]  # raises SceneError for (key, message)
 
 
 class AxisSpec(Spec):
-    origin: tuple[float, float, float] = PAPER_ORIGIN_MM
+    origin: tuple[Coordinate, Coordinate, Coordinate] = PAPER_ORIGIN_MM
     direction: tuple[float, float, float] = (0.0, 0.0, 1.0)
 
     @field_validator("direction")
@@ -55,25 +64,25 @@ class AxisSpec(Spec):
 
 
 class TableSpec(Spec):
-    radius: Positive = 100.0  # mm
-    thickness: Positive = 25.0  # mm, below the table top
+    radius: Annotated[float, Field(gt=0.0, le=1000.0)] = 100.0  # mm
+    thickness: Annotated[float, Field(gt=0.0, le=1000.0)] = 25.0  # mm, below the table top
     albedo: Annotated[float, Field(gt=0.0, le=1.0)] = 0.25
     encoder_bits: Annotated[int, Field(ge=8, le=32)] = 20
-    speed_deg_s: Positive = 90.0
-    accel_deg_s2: Positive = 360.0
-    settle_s: NonNegative = 0.2
-    home_deg: float = 0.0
+    speed_deg_s: Annotated[float, Field(gt=0.0, le=3600.0)] = 90.0
+    accel_deg_s2: Annotated[float, Field(gt=0.0, le=36_000.0)] = 360.0
+    settle_s: Seconds = 0.2
+    home_deg: Annotated[float, Field(ge=-360.0, le=360.0)] = 0.0
 
 
 class CmmSpec(Spec):
-    x_range: tuple[float, float] = (0.0, 500.0)  # mm, travel of each axis
-    y_range: tuple[float, float] = (0.0, 500.0)
-    z_range: tuple[float, float] = (-300.0, 200.0)
-    home: tuple[float, float, float] = (0.0, 0.0, 200.0)
-    resolution: Positive = 0.0005  # mm, scale reading step
-    speed_mm_s: Positive = 50.0
-    accel_mm_s2: Positive = 200.0
-    settle_s: NonNegative = 0.1
+    x_range: tuple[Coordinate, Coordinate] = (0.0, 500.0)  # mm, travel of each axis
+    y_range: tuple[Coordinate, Coordinate] = (0.0, 500.0)
+    z_range: tuple[Coordinate, Coordinate] = (-300.0, 200.0)
+    home: tuple[Coordinate, Coordinate, Coordinate] = (0.0, 0.0, 200.0)
+    resolution: Annotated[float, Field(gt=0.0, le=0.01)] = 0.0005  # mm, scale reading step
+    speed_mm_s: Annotated[float, Field(gt=0.0, le=10_000.0)] = 50.0
+    accel_mm_s2: Annotated[float, Field(gt=0.0, le=100_000.0)] = 200.0
+    settle_s: Seconds = 0.1
 
     @field_validator("x_range", "y_range", "z_range")
     @classmethod
@@ -82,20 +91,29 @@ class CmmSpec(Spec):
             raise ValueError(f"lower limit {v[0]} must be below upper limit {v[1]}")
         return v
 
+    @model_validator(mode="after")
+    def _home_in_travel(self) -> CmmSpec:
+        ranges = (self.x_range, self.y_range, self.z_range)
+        for name, at, (lower, upper) in zip("XYZ", self.home, ranges, strict=True):
+            if not lower <= at <= upper:
+                raise ValueError(f"home {name} = {at} mm is outside its travel "
+                                 f"[{lower}, {upper}] mm")
+        return self
+
 
 class CameraSpec(Spec):
     width_px: Annotated[int, Field(ge=16, le=8192)] = 2048
     height_px: Annotated[int, Field(ge=16, le=8192)] = 1536
-    pixel_size: Annotated[float, Field(gt=0.0, le=0.1)] = 1.15e-3  # mm/px, nominal k
+    pixel_size: Annotated[float, Field(ge=1e-5, le=0.1)] = 1.15e-3  # mm/px, nominal k
     bit_depth: Annotated[int, Field(ge=8, le=16)] = 12
-    numerical_aperture: Annotated[float, Field(gt=0.0, lt=1.0)] = round(
+    numerical_aperture: Annotated[float, Field(ge=1e-3, lt=1.0)] = round(
         na_from_depth_of_field(), 4)
-    wavelength: Positive = 0.55e-3  # mm
-    max_blur: Positive = 0.06  # mm, σ at which defocus blur is clamped
-    exposure_s: Positive = 0.005
-    transfer_s: NonNegative = 0.008
-    full_well_e: Positive = 10500.0
-    read_noise_e: NonNegative = 2.4
+    wavelength: Annotated[float, Field(gt=0.0, le=0.002)] = 0.55e-3  # mm, up to 2 µm
+    max_blur: Annotated[float, Field(gt=0.0, le=1.0)] = 0.06  # mm, σ where defocus is clamped
+    exposure_s: Annotated[float, Field(gt=0.0, le=10.0)] = 0.005
+    transfer_s: Annotated[float, Field(ge=0.0, le=10.0)] = 0.008
+    full_well_e: Annotated[float, Field(gt=0.0, le=1e7)] = 10500.0
+    read_noise_e: Annotated[float, Field(ge=0.0, le=1e4)] = 2.4
 
     @field_validator("bit_depth")
     @classmethod
@@ -114,10 +132,12 @@ class LightSpec(Spec):
 
 class ErrorSpec(Spec):
     enabled: bool = True  # false: an ideal machine (reading resolution stays)
-    scale_ppm: NonNegative = 2.0  # bound of each axis's linear scale error
-    scale_periodic_um: NonNegative = 0.4  # amplitude of its periodic part
-    repeatability_um: NonNegative = 0.25  # σ of where an axis comes to rest
-    table_arcsec: NonNegative = 1.0  # positioning accuracy of the table (bound)
+    # bound of each axis's linear scale error
+    scale_ppm: Annotated[float, Field(ge=0.0, le=1000.0)] = 2.0
+    scale_periodic_um: Micrometres = 0.4  # amplitude of its periodic part
+    repeatability_um: Micrometres = 0.25  # σ of where an axis comes to rest
+    # positioning accuracy of the table (bound)
+    table_arcsec: Annotated[float, Field(ge=0.0, le=3600.0)] = 1.0
     pixel_size_tolerance: Annotated[float, Field(ge=0.0, le=0.05)] = 0.001  # relative bound
     camera_roll_deg: Annotated[float, Field(ge=0.0, le=5.0)] = 0.02  # bound
     pixel_noise: bool = True  # shot and read noise
@@ -179,6 +199,10 @@ def _parse_objects(raw: tuple[dict[str, Any], ...], fail: Fail) -> tuple[Artifac
 def _check_layout(spec: SceneSpec, objects: tuple[ArtifactSpec, ...], fail: Fail) -> None:
     names: dict[str, int] = {}
     feet = [o.footprint_mm() for o in objects]
+    # each footprint's bounding circle: footprints whose circles are apart cannot overlap,
+    # so most pairs skip the polygon intersection (64 pins: 6 s -> well under 1 s)
+    centres = [foot.mean(axis=0) for foot in feet]
+    radii = [float(np.hypot(*(foot - c).T).max()) for foot, c in zip(feet, centres, strict=True)]
     for i, o in enumerate(objects):
         if o.name in names:
             fail(f"objects[{i}].name", f"{o.name!r} is already objects[{names[o.name]}]")
@@ -188,6 +212,8 @@ def _check_layout(spec: SceneSpec, objects: tuple[ArtifactSpec, ...], fail: Fail
             fail(f"objects[{i}].position", f"{o.name!r} reaches {reach:.3f} mm from the axis, "
                  f"past the table's edge (table.radius = {spec.table.radius} mm)")
         for j in range(i):
+            if float(np.hypot(*(centres[i] - centres[j]))) > radii[i] + radii[j]:
+                continue
             overlap = pg.intersect(feet[i], feet[j])
             if not pg.is_empty(overlap) and abs(pg.signed_area(overlap)) > 1e-9:
                 fail(f"objects[{i}]", f"{o.name!r} overlaps {objects[j].name!r} "
@@ -200,7 +226,10 @@ def parse_scene(text: str, source: str = "<scene>") -> Scene:
     def fail(key: str, message: str) -> NoReturn:
         raise SceneError(f"{source}: key '{key}': {message}")
 
-    raw = load_toml(text, source, SceneError)
+    raw = load_toml(text, source, SceneError, SCENE_LIMITS)
+    objects = raw.get("objects", ())
+    if isinstance(objects, tuple) and len(objects) > MAX_OBJECTS:
+        fail("objects", f"{len(objects)} objects; at most {MAX_OBJECTS} may stand on the table")
     try:
         spec = SceneSpec.model_validate(raw)
     except ValidationError as exc:
@@ -213,8 +242,4 @@ def parse_scene(text: str, source: str = "<scene>") -> Scene:
 def load_scene(path: str | Path) -> Scene:
     """Read and check a scene file."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SceneError(f"{p}: cannot read: {exc}") from None
-    return parse_scene(text, str(p))
+    return parse_scene(read_input(p, SCENE_LIMITS, SceneError), str(p))

@@ -109,18 +109,27 @@ class MachineChoice:
     def limits(self, program: Path | None = None) -> dict[str, AxisLimits]:
         """Travel limits for the checker, without building (or connecting to) a machine:
         the chosen scene's CMM, else the virtual CMM's default travel (a run without a
-        scene is refused later, when its program turns out to use the machine)."""
+        scene is refused later, when its program turns out to use the machine). A
+        decimation the scene's camera cannot take is refused here, before anything is
+        built."""
         from rotcal.drivers.virtual import SceneError
         from rotcal.drivers.virtual.scene import CmmSpec
 
         scene = self._scene(program)
         if self.config is not None:
-            from rotcal.drivers.config import ConfigError, checker_limits
+            from rotcal.drivers.config import ConfigError, checker_limits, scene_for
 
             try:
-                return checker_limits(self._config(), scene)
-            except (ConfigError, SceneError) as exc:
+                config = self._config()
+                given_by, decimation = "--decimation", self.decimation
+                if decimation == 1:  # the configuration's own, then
+                    given_by = f"{self.config}: key 'virtual.decimation'"
+                    decimation = config.spec.virtual.decimation
+                _check_decimation(scene_for(config, scene), decimation, given_by)
+                return checker_limits(config, scene)
+            except (ConfigError, SceneError) as exc:  # the configuration's own scene, too
                 raise UsageError(str(exc)) from None
+        _check_decimation(scene, self.decimation, "--decimation")
         return travel(scene.spec.cmm if scene is not None else CmmSpec())
 
     def build(self, program: Path) -> tuple[Machine, dict[str, Any]]:
@@ -157,6 +166,16 @@ class MachineChoice:
 def travel(cmm: CmmSpec) -> dict[str, AxisLimits]:
     ranges = (cmm.x_range, cmm.y_range, cmm.z_range)
     return {a: AxisLimits(*r) for a, r in zip(AXIS_NAMES, ranges, strict=True)}
+
+
+def _check_decimation(scene: Scene | None, decimation: int, given_by: str) -> None:
+    """Refuse a decimation the scene's camera cannot take; without a scene there is nothing
+    to check (a run that needs one is refused for that)."""
+    from rotcal.drivers.virtual.machine import decimation_problem
+
+    problem = None if scene is None else decimation_problem(scene, decimation)
+    if problem is not None:
+        raise UsageError(f"{given_by}: {problem}")
 
 
 def _scene_facts(scene: Scene) -> dict[str, Any]:

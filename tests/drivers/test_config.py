@@ -246,3 +246,46 @@ def test_after_a_failed_hybrid_move_the_world_stands_where_the_real_table_stoppe
         composed.close()
     assert 0.0 < stopped_deg < 90.0
     assert frame.table_deg == stopped_deg == served_vm.table.read_angle()
+
+
+MODBUS = "[table]\ndriver = \"modbus\"\n[table.modbus]\n"
+
+
+@pytest.mark.parametrize(("text", "key", "message"), [
+    (MODBUS + "request_timeout_s = 1e308\n", "table.modbus.request_timeout_s",
+     "less than or equal to 60"),
+    (MODBUS + "retry_delay_s = 1e308\n", "table.modbus.retry_delay_s", "less than or equal"),
+    (MODBUS + "poll_interval_s = 1e308\n", "table.modbus.poll_interval_s", "less than or equal"),
+    (MODBUS + "request_timeout_s = nan\n", "table.modbus.request_timeout_s", "finite"),
+    (MODBUS + "host = \"\"\n", "table.modbus.host", "must name the controller"),
+    (MODBUS + "host = \"10.0.0.1 \"\n", "table.modbus.host", "without spaces"),
+    ("[table]\nmove_timeout_s = 1e308\n", "table.move_timeout_s", "less than or equal"),
+    ("[table]\nspeed_deg_s = 1e308\n", "table.speed_deg_s", "less than or equal"),
+    ("[table]\ndriver = \"modbus\"\nlimits_deg = [-1e9, 1e9]\nhome_deg = 0.0\n"
+     "[table.modbus]\n", "table", "does not fit the controller's 32-bit angle register"),
+    ("[table]\ndriver = \"modbus\"\nspeed_deg_s = 3000.0\n[table.modbus.registers]\n"
+     "counts_per_turn = 2147483648\n", "table", "does not fit the controller's 32-bit"),
+    ("[camera]\ndriver = \"opencv\"\npixel_size_mm = 0.001\n[camera.opencv]\nsource = -1\n",
+     "camera.opencv.source", "a device index must be from 0"),
+    ("[camera]\ndriver = \"opencv\"\npixel_size_mm = 0.001\n[camera.opencv]\nexposure = nan\n",
+     "camera.opencv.exposure", "finite"),
+    ("[camera]\ndriver = \"opencv\"\npixel_size_mm = 1e308\n[camera.opencv]\n",
+     "camera.pixel_size_mm", "less than or equal to 0.1"),
+])
+def test_absurd_configuration_values_are_refused_on_load_with_their_key(
+    tmp_path: Path, text: str, key: str, message: str
+) -> None:
+    path = config_file(tmp_path, text)
+    with pytest.raises(ConfigError) as caught:
+        load_machine_config(path)
+    assert str(caught.value).startswith(f"{path}: key '{key}'"), str(caught.value)
+    assert message in str(caught.value)
+
+
+def test_a_decimation_the_scenes_camera_cannot_take_is_a_config_error(tmp_path: Path) -> None:
+    path = config_file(tmp_path, "[virtual]\ndecimation = 64\n")  # 2048 x 1536 px: at most 96
+    small = parse_scene("[camera]\nwidth_px = 512\nheight_px = 512\n", "small")
+    with pytest.raises(ConfigError, match=r"key 'virtual\.decimation': decimation 64 leaves no "
+                                          r"usable sensor of the scene's 512 x 512 px: it must "
+                                          r"be from 1 to 32"):
+        load_machine(path, scene=small)
