@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import os
+import sqlite3
+import tempfile
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -10,6 +15,7 @@ import pytest
 from rotcal.store import SqliteStore, StoreError, default_store_path
 from tests.helpers import run_text
 
+NOBODY = 65534
 CAL = {"origin_mm": [204.8, 278.5, -10.3], "direction": [0.0, 0.0, 1.0],
        "k_mm": {"value": 0.00115, "unit": "mm"}}
 
@@ -100,3 +106,147 @@ def test_using_a_missing_calibration_aborts_clearly(tmp_path: Path) -> None:
                           store=SqliteStore(tmp_path / "none.sqlite"))
     assert outcome.error is not None and "no calibration store at" in outcome.error["message"]
     assert outcome.error["line"] == 1
+
+
+# -- issue 17: stores that are not what they seem --------------------------------------
+
+
+def sqlite_file(path: Path, *statements: str) -> Path:
+    connection = sqlite3.connect(path)
+    for statement in statements:
+        connection.execute(statement)
+    connection.commit()
+    connection.close()
+    return path
+
+
+def test_a_folder_in_the_stores_place_is_reported_as_a_folder(tmp_path: Path) -> None:
+    folder = tmp_path / "calibrations.sqlite"
+    folder.mkdir()
+    store = SqliteStore(folder)
+    for action in (store.latest, store.has, store.history, store.check_writable):
+        with pytest.raises(StoreError, match=r"is a folder, not a calibration store file"):
+            action()
+    with pytest.raises(StoreError, match=r"is a folder"):
+        store.save("p", "r", CAL, {})
+
+
+def test_reading_an_empty_store_file_writes_nothing_into_it(tmp_path: Path) -> None:
+    path = tmp_path / "cal.sqlite"
+    path.touch()
+    store = SqliteStore(path)
+    assert not store.has()
+    assert store.history() == []
+    with pytest.raises(StoreError, match="holds no calibration yet"):
+        store.latest()
+    assert path.read_bytes() == b""
+    assert store.save("p", "r", CAL, {}).id == 1  # a save makes it a store
+
+
+@pytest.mark.parametrize(("statement", "words"), [
+    ("CREATE TABLE calibrations (id INTEGER PRIMARY KEY, program TEXT, saved_at TEXT)",
+     r"its table 'calibrations' lacks the columns run_dir, calibration, provenance"),
+    ("CREATE TABLE calibrations (id INTEGER PRIMARY KEY, name TEXT)",
+     r"lacks the columns program, saved_at"),
+    ("CREATE TABLE measurements (x REAL)",
+     r"is an SQLite database but not a calibration store \(it holds the tables measurements"),
+])
+def test_a_store_with_the_wrong_schema_is_named_as_such(
+        tmp_path: Path, statement: str, words: str) -> None:
+    path = sqlite_file(tmp_path / "cal.sqlite", statement)
+    before = path.read_bytes()
+    store = SqliteStore(path)
+    for action in (store.latest, store.has, store.history, store.check_writable):
+        with pytest.raises(StoreError, match=words):
+            action()
+    with pytest.raises(StoreError, match=words):
+        store.save("p", "r", CAL, {})
+    assert path.read_bytes() == before  # nothing written into another program's database
+
+
+@pytest.mark.parametrize(("column", "text"), [
+    ("calibration", "[1, 2, 3]"), ("calibration", "7"), ("calibration", "not json"),
+    ("provenance", "null"), ("calibration", "[" * 100_000),
+])
+def test_a_row_that_is_not_a_json_object_is_a_damaged_store(
+        tmp_path: Path, column: str, text: str) -> None:
+    path = tmp_path / "cal.sqlite"
+    SqliteStore(path).save("calibrate_axis", "r", CAL, {})
+    sqlite_file(path, f"UPDATE calibrations SET {column} = '{text}'")
+    store = SqliteStore(path)
+    words = rf"is damaged: the {column} of calibration number 1 is not a JSON object"
+    for action in (store.latest, store.history, lambda: store.get(1)):
+        with pytest.raises(StoreError, match=words):
+            action()
+
+
+def test_a_row_whose_program_is_not_text_is_a_damaged_store(tmp_path: Path) -> None:
+    path = tmp_path / "cal.sqlite"
+    SqliteStore(path).save("calibrate_axis", "r", CAL, {})
+    sqlite_file(path, "UPDATE calibrations SET program = X'6162'")  # a blob, not text
+    with pytest.raises(StoreError, match=r"the row with id 1 has a program, time or run folder"):
+        SqliteStore(path).latest()
+
+
+@contextmanager
+def unprivileged() -> Iterator[None]:
+    """File permissions bind only users other than root: as root, act as nobody."""
+    if os.geteuid() != 0:
+        yield
+        return
+    os.setegid(NOBODY)
+    os.seteuid(NOBODY)
+    try:
+        yield
+    finally:
+        os.seteuid(0)
+        os.setegid(0)
+
+
+@pytest.fixture
+def open_folder() -> Iterator[Path]:
+    """A folder every user can enter (pytest's own are its owner's only)."""
+    with tempfile.TemporaryDirectory() as name:
+        folder = Path(name)
+        folder.chmod(0o755)
+        yield folder
+
+
+def test_a_read_only_store_is_found_by_check_writable_before_any_save(
+        open_folder: Path) -> None:
+    path = open_folder / "cal.sqlite"
+    SqliteStore(path).save("calibrate_axis", "r", CAL, {})
+    path.chmod(0o444)
+    store = SqliteStore(path)
+    with unprivileged():
+        assert store.latest().calibration == CAL  # reading needs no write access
+        with pytest.raises(StoreError, match=r"cal\.sqlite cannot be written \(attempt to "
+                                             r"write a readonly database\)"):
+            store.check_writable()
+        with pytest.raises(StoreError, match="cannot save into"):
+            store.save("calibrate_axis", "r", CAL, {})
+        with pytest.raises(StoreError, match=r"new\.sqlite cannot be written \(cannot create "
+                                             r"a file in"):
+            SqliteStore(open_folder / "new.sqlite").check_writable()
+
+
+def test_check_writable_changes_nothing_and_passes_a_store_that_can_be_saved_into(
+        tmp_path: Path) -> None:
+    path = tmp_path / "cal.sqlite"
+    SqliteStore(path).save("calibrate_axis", "r", CAL, {})
+    before = path.read_bytes()
+    SqliteStore(path).check_writable()
+    assert path.read_bytes() == before
+    assert [c.id for c in SqliteStore(path).history()] == [1]
+    empty = tmp_path / "empty.sqlite"
+    empty.touch()
+    SqliteStore(empty).check_writable()
+    assert empty.read_bytes() == b""
+    SqliteStore(tmp_path / "new" / "deeper" / "cal.sqlite").check_writable()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cal.sqlite", "empty.sqlite"]
+
+
+def test_check_writable_refuses_a_store_under_a_file(tmp_path: Path) -> None:
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(StoreError, match=r"cannot be written \(.*file is a file, not a folder"):
+        SqliteStore(tmp_path / "file" / "sub" / "cal.sqlite").check_writable()
