@@ -58,6 +58,11 @@ def uses_machine(unit: ProgramUnit, procedures: Mapping[str, ast.Procedure]) -> 
                for n in _reached(unit, procedures))
 
 
+def saves_calibration(unit: ProgramUnit, procedures: Mapping[str, ast.Procedure]) -> bool:
+    """Whether running `unit` can save a calibration (a `save calibration` in what runs)."""
+    return any(isinstance(n, ast.SaveCalibration) for n in _reached(unit, procedures))
+
+
 def _reached(unit: ProgramUnit, procedures: Mapping[str, ast.Procedure]) -> Iterator[ast.Node]:
     """Every node a run of `unit` can reach, each procedure body once; declarations'
     bodies only through their calls."""

@@ -29,9 +29,9 @@ from rotcal.interpreter import Interpreter, RunOutcome
 from rotcal.machine import MachineError
 from rotcal.record import RunRecord, call_chain_text, value_json
 from rotcal.report import ReportError, write_report
-from rotcal.store import SqliteStore, default_store_path
+from rotcal.store import SqliteStore, StoreError, default_store_path
 from rotcal.unparse import statement_head
-from rotcal.walk import uses_machine
+from rotcal.walk import saves_calibration, uses_machine
 
 _SHOWN = (ast.Move, ast.Rotate, ast.Home, ast.Capture, ast.ExprStmt, ast.Assign, ast.Report,
           ast.CheckWithin, ast.CheckBetween, ast.SaveCalibration, ast.Lock, ast.Unlock)
@@ -110,9 +110,11 @@ def run_program(args: argparse.Namespace) -> int:
         missing = choice.missing_scene(args.program) if needs_machine else None
         if missing is not None:
             raise UsageError(missing)
+        if saves_calibration(program.unit, program.procedures):
+            store.check_writable()  # before the first motion, not after every measurement
         created = prepare_out(out, overwrite=args.overwrite,
                               keep=(args.program, store.path, Path.cwd()))
-    except UsageError as exc:
+    except (UsageError, StoreError) as exc:
         print(f"rotcal run: error: {exc}; nothing was moved", file=sys.stderr)
         return 1
     if not needs_machine and choice.asked:

@@ -145,3 +145,20 @@ def test_an_empty_store_file_stays_empty_through_a_run_that_reads_it(
     store.touch()
     assert run(tmp_path, "--store", str(store)) == 0
     assert store.read_bytes() == b""
+
+
+def test_a_store_that_cannot_be_written_is_found_before_motion(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 17 item 7: a store that cannot take the calibration was found only at the save,
+    after every measurement. A program that saves one now has its store tried first."""
+    program = tmp_path / "saves.mprog"
+    program.write_text('program "saves"\nmove X to 190 mm\nx = reading X\n'
+                       "save calibration origin (x, x, x), direction (0, 0, 1)\n",
+                       encoding="utf-8")
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder", encoding="utf-8")
+    code = main(["run", str(program), "--scene", str(SCENE), "--decimation", "8", "--out",
+                 str(tmp_path / "out"), "--quiet", "--store", str(blocker / "cal.sqlite")])
+    assert code == 1
+    assert not (tmp_path / "out").exists()
+    refused(capsys, "rotcal run: error: the calibration store")
