@@ -45,6 +45,15 @@ def refused(capsys: pytest.CaptureFixture[str], start: str) -> None:
     assert "internal error" not in err and "Traceback" not in err, err
 
 
+def _tamper(store: Path, *statements: str) -> None:
+    """Change a store behind rotcal's back, as another program (or a damaged disk) would."""
+    connection = sqlite3.connect(store)
+    for statement in statements:
+        connection.execute(statement)
+    connection.commit()
+    connection.close()
+
+
 def scene(tmp_path: Path, replace: str, by: str) -> Path:
     path = tmp_path / "bad.toml"
     path.write_text(SCENE.read_text("utf-8").replace(replace, by), encoding="utf-8")
@@ -109,12 +118,9 @@ def aborted_with(tmp_path: Path, words: str) -> None:
 def test_a_store_with_the_wrong_schema_aborts_the_run_naming_the_store(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     store = tmp_path / "cal.sqlite"
-    connection = sqlite3.connect(store)
-    connection.execute("CREATE TABLE calibrations (id INTEGER PRIMARY KEY, program TEXT, "
-                       "saved_at TEXT)")
-    connection.execute("INSERT INTO calibrations (program, saved_at) VALUES ('a', 'b')")
-    connection.commit()
-    connection.close()
+    _tamper(store, "CREATE TABLE calibrations (id INTEGER PRIMARY KEY, program TEXT, "
+                   "saved_at TEXT)",
+            "INSERT INTO calibrations (program, saved_at) VALUES ('a', 'b')")
     assert run(tmp_path, "--store", str(store)) == 3
     aborted_with(tmp_path, f"{store} is not a calibration store rotcal can read")
 
@@ -123,10 +129,7 @@ def test_a_store_row_that_is_not_a_json_object_aborts_the_run(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     store = tmp_path / "cal.sqlite"
     SqliteStore(store).save("calibrate_axis", "r", {"origin_mm": [1.0, 2.0, 3.0]}, {})
-    connection = sqlite3.connect(store)
-    connection.execute("UPDATE calibrations SET calibration = '[1, 2, 3]'")
-    connection.commit()
-    connection.close()
+    _tamper(store, "UPDATE calibrations SET calibration = '[1, 2, 3]'")
     assert run(tmp_path, "--store", str(store)) == 3
     aborted_with(tmp_path, "the calibration of calibration number 1 is not a JSON object")
 

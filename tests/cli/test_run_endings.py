@@ -85,10 +85,13 @@ def _invariants(code: int, out: Path, store: Path) -> tuple[dict[str, Any], list
 def test_a_signal_mid_run_stops_the_machine_and_keeps_the_record(
         tmp_path: Path, signum: int) -> None:
     """Issue 17 item 1: SIGTERM and SIGHUP once killed a run with no record, no report and
-    no stop; now every one of the three ends the run as SIGINT did."""
+    no stop; now every one of the three ends the run as SIGINT did, and a second signal
+    during the shutdown changes nothing of it."""
     process, out, store = _start(tmp_path)
     _wait_for_event(out / "journal.jsonl", "capture", process)
     process.send_signal(signum)
+    time.sleep(0.01)
+    process.send_signal(signal.SIGINT)  # a second, impatient one during the shutdown
     _, stderr = process.communicate(timeout=60)
     result, _ = _invariants(process.returncode, out, store)
     name = signal.Signals(signum).name

@@ -33,6 +33,15 @@ def rotcal(*args: str, sigint_ignored: bool = False) -> subprocess.Popen[str]:
     )
 
 
+def _served_port(process: subprocess.Popen[str]) -> int:
+    """The port `rotcal sim table` says it serves on (its first line)."""
+    assert process.stdout is not None
+    line = process.stdout.readline()
+    found = re.search(r"serving the virtual rotary table on 127\.0\.0\.1:(\d+)", line)
+    assert found, line + (process.stderr.read() if process.stderr else "")
+    return int(found.group(1))
+
+
 def test_the_served_table_is_driven_over_modbus_and_stops_on_interrupt() -> None:
     """Even started in the background: Ctrl-C (SIGINT) still stops it."""
     process = rotcal("sim", "table", "--port", "0", "--time-scale", "0.01",
@@ -40,11 +49,7 @@ def test_the_served_table_is_driven_over_modbus_and_stops_on_interrupt() -> None
     watchdog = threading.Timer(PROCESS_TIMEOUT_S, process.kill)  # never hang the suite
     watchdog.start()
     try:
-        assert process.stdout is not None
-        line = process.stdout.readline()
-        found = re.search(r"serving the virtual rotary table on 127\.0\.0\.1:(\d+)", line)
-        assert found, line + (process.stderr.read() if process.stderr else "")
-        with ModbusTable(fast_settings(int(found.group(1)))) as driver:
+        with ModbusTable(fast_settings(_served_port(process))) as driver:
             driver.rotate_to(45.0)
             assert driver.read_angle() == on_a_count(45.0)
         process.send_signal(signal.SIGINT)
@@ -77,11 +82,7 @@ def test_a_served_table_killed_mid_move_is_a_machine_error_saying_no_stop_was_se
     watchdog = threading.Timer(PROCESS_TIMEOUT_S, process.kill)
     watchdog.start()
     try:
-        assert process.stdout is not None
-        line = process.stdout.readline()
-        found = re.search(r"serving the virtual rotary table on 127\.0\.0\.1:(\d+)", line)
-        assert found, line + (process.stderr.read() if process.stderr else "")
-        driver = ModbusTable(fast_settings(int(found.group(1)), move_timeout_s=10.0))
+        driver = ModbusTable(fast_settings(_served_port(process), move_timeout_s=10.0))
         driver.connect()
         threading.Timer(0.3, process.kill).start()  # the move to 180 deg takes 2.2 s
         error = fails_within(driver.settings.move_bound_s, r"connection lost .* during the "
