@@ -34,7 +34,7 @@ from rotcal.units import (
     display_unit,
     lookup_unit,
     power_dimension,
-    suffix_unit,
+    suffix_mismatch,
 )
 from rotcal.values import Record, Region, Value, Vector
 from rotcal.vision.types import MIN_FOCUS_CAPTURES
@@ -194,7 +194,7 @@ class Env:
         self.rebound.add(name)
 
 
-def _join_into(c: _Checker, env: Env, paths: list[Env]) -> None:
+def _join_into(c: _Checker, env: Env, paths: list[Env], loop_var: str | None = None) -> None:
     """Make `env` what is known after control reaches one point from any of `paths`.
 
     Paths start as copies of `env`, so only the names a path rebound need joining. A name
@@ -203,7 +203,8 @@ def _join_into(c: _Checker, env: Env, paths: list[Env]) -> None:
     """
     for name in sorted(set().union(*(p.rebound for p in paths))):
         known = [s for s in (p.symbols.get(name) for p in paths) if s is not None]
-        _dimension_conflict(c, name, known)
+        if name != loop_var:  # a loop's own variable may take another unit in another loop
+            _dimension_conflict(c, name, known)
         ty = known[0].type
         for s in known[1:]:
             ty = t.join(ty, s.type)
@@ -246,6 +247,9 @@ class _Checker:
     signatures: dict[tuple[Any, ...], t.Type] = field(default_factory=dict)
     """A procedure's result for argument types and lock state already checked."""
     reported: set[tuple[str, str, ast.Span]] = field(default_factory=set)
+    lock_effects: dict[tuple[str, tuple[bool | None, ...]], LockState] = field(
+        default_factory=dict)
+    saturated: bool = False  # MAX_CHECKED_SIGNATURES reached
 
     def error(self, message: str, span: ast.Span) -> None:
         self._diagnose("error", message, span)
@@ -433,17 +437,25 @@ class _Checker:
 
         Each distinct signature is checked once; a recursive call, or one deeper than
         MAX_CHECKED_CALL_DEPTH, is taken as returning what cannot be known."""
-        locks = tuple(None if s is None else s[0] for s in (env.locks[a] for a in AXES))
-        key = (procedure.name, tuple(args), locks)
+        key = (procedure.name, tuple(args), _lock_key(env.locks))
         if key in self.signatures:
             return self.signatures[key]
-        if (len(self.calls) >= MAX_CHECKED_CALL_DEPTH
-                or len(self.signatures) >= MAX_CHECKED_SIGNATURES):
+        if len(self.calls) >= MAX_CHECKED_CALL_DEPTH:
+            return t.UNKNOWN
+        if len(self.signatures) >= MAX_CHECKED_SIGNATURES:
+            if not self.saturated:
+                self.saturated = True
+                self.calls, outer = [], self.calls
+                self.warning(f"more than {MAX_CHECKED_SIGNATURES} distinct procedure calls: "
+                             "further ones are checked on their own only, and at run time",
+                             span)
+                self.calls = outer
             return t.UNKNOWN
         self.signatures[key] = t.UNKNOWN  # while its own body is checked (recursion)
         inner = Env({n: s for n, s in env.symbols.items() if s.kind == "param"},
                     dict(env.locks), procedure)
         for name, ty in zip(procedure.params, args, strict=False):
+            self.check_suffix(name, ty, span)
             inner.symbols[name] = Symbol(ty, frozenset([Definition(name, span, "loop")]), "var")
         self.calls.append((procedure.name, span))
         self.returns.append([])
@@ -491,11 +503,10 @@ class _Checker:
 
     def check_suffix(self, name: str, ty: t.Type, span: ast.Span) -> None:
         """A name ending in a unit (`_um`, `_deg`) holds values of that unit's dimension."""
-        unit = suffix_unit(name)
         dim = _quantity_dim(ty)
-        if unit is not None and dim is not None and lookup_unit(unit).dimension != dim:
-            shown = "µm" if unit == "um" else unit
-            self.error(f"'{name}' says {shown} but its value is {_in_unit(dim)}", span)
+        problem = None if dim is None else suffix_mismatch(name, dim)
+        if problem is not None:
+            self.error(problem, span)
 
     def use(self, name: str, span: ast.Span, env: Env) -> t.Type:
         symbol = env.symbols.get(name)
@@ -556,10 +567,24 @@ class _Checker:
             elif isinstance(s, ast.Repeat | ast.For):
                 state = _join_locks([state, self.lock_effect(s.body, state, visiting)])
             for call in calls_in(s) if not isinstance(s, ast.If | ast.Repeat | ast.For) else []:
-                procedure = self.procedures.get(call.func)
-                if procedure is not None and call.func not in visiting:
-                    state = self.lock_effect(procedure.body, state, visiting | {call.func})
+                if call.func in self.procedures and call.func not in visiting:
+                    state = self.call_lock_effect(call.func, state, visiting)
         return state
+
+    def call_lock_effect(self, name: str, locks: LockState,
+                         visiting: frozenset[str] = frozenset()) -> LockState:
+        """The lock state after a call of procedure `name`, once per entry state: a tree of
+        calls is walked in time linear in its procedures, not in its paths."""
+        key = (name, _lock_key(locks))
+        if key not in self.lock_effects:
+            self.lock_effects[key] = self.lock_effect(self.procedures[name].body, locks,
+                                                      visiting | {name})
+        return dict(self.lock_effects[key])
+
+
+def _lock_key(locks: LockState) -> tuple[bool | None, ...]:
+    """What a lock state says, without where each lock was set."""
+    return tuple(None if state is None else state[0] for state in (locks.get(a) for a in AXES))
 
 
 def _quantity_dim(ty: t.Type) -> Dimension | None:
@@ -618,6 +643,8 @@ def _check_assign(c: _Checker, s: ast.Assign, env: Env) -> None:
 
 
 def _check_append(c: _Checker, s: ast.Append, env: Env) -> None:
+    if s.name in c.params:
+        c.error(f"'{s.name}' is a parameter and cannot be given a new value", s.span)
     current = c.use(s.name, s.span, env)
     item = c.type_of(s.value, env)
     if isinstance(current, t.Unknown):
@@ -683,7 +710,7 @@ def _check_expr_stmt(c: _Checker, s: ast.ExprStmt, env: Env) -> None:
 
 
 def _loop(c: _Checker, body: tuple[ast.Stmt, ...], env: Env,
-          bind: Callable[[Env], None]) -> None:
+          bind: Callable[[Env], None], var: str | None) -> None:
     entry = env.copy()
     entry.locks.update(_join_locks([env.locks, c.lock_effect(body, env.locks)]))
     inner = entry.copy()
@@ -694,7 +721,7 @@ def _loop(c: _Checker, body: tuple[ast.Stmt, ...], env: Env,
         symbol = inner.symbols.get(name)
         for d in symbol.definitions if symbol else []:
             d.used = True  # read again by the next iteration
-    _join_into(c, env, [env.copy(), inner])
+    _join_into(c, env, [env.copy(), inner], loop_var=var)
 
 
 def _check_repeat(c: _Checker, s: ast.Repeat, env: Env) -> None:
@@ -709,13 +736,14 @@ def _check_repeat(c: _Checker, s: ast.Repeat, env: Env) -> None:
         if var is not None:
             c.define(var, t.NUMBER, s.span, inner, kind="loop")
 
-    _loop(c, s.body, env, bind)
+    _loop(c, s.body, env, bind, var)
 
 
 def _check_for(c: _Checker, s: ast.For, env: Env) -> None:
     ty = c.expect(s.iterable, env, t.ListT, "what 'for' runs over")
     item = ty.item if isinstance(ty, t.ListT) else t.UNKNOWN
-    _loop(c, s.body, env, lambda inner: c.define(s.var, item, s.span, inner, kind="loop"))
+    _loop(c, s.body, env, lambda inner: c.define(s.var, item, s.span, inner, kind="loop"),
+          s.var)
 
 
 def _check_if(c: _Checker, s: ast.If, env: Env) -> None:
@@ -841,6 +869,8 @@ def _check_save(c: _Checker, s: ast.SaveCalibration, env: Env) -> None:
         seen.add(item.name)
         ty = c.type_of(item.value, env)
         want = _SAVE_SHAPES.get(item.name)
+        if want is None:
+            c.check_suffix(item.name, ty, item.span)
         if want is None or isinstance(ty, t.Unknown):
             continue
         if not isinstance(ty, t.VectorT) or (ty.dim is not None and ty.dim != want.dim):
@@ -898,6 +928,7 @@ def _check_budget(c: _Checker, s: ast.Budget, env: Env) -> None:
         if expr is not None:
             c.expect_dim(expr, env, DIMENSIONLESS, f"the {what}")
     result = t.QuantityT(None if output is None else output[0])
+    c.check_suffix(s.name, result, s.span)  # `budget length_um` is of a length
     names = ["uc", "U", *(["uc_mc", "low_mc", "high_mc"] if s.trials is not None else [])]
     c.define(s.name, t.RecordT("budget", (*((n, result) for n in names), ("k", t.NUMBER),
                                           *fields)), s.span, env)
@@ -962,10 +993,14 @@ def _arithmetic(e: ast.Binary, a: t.Type, b: t.Type) -> t.Type:
     if isinstance(a, t.Unknown) or isinstance(b, t.Unknown):
         return t.BOOL if op in ("==", "!=", "<", "<=", ">", ">=") else t.UNKNOWN
     if op in ("==", "!="):
-        if isinstance(a, t.QuantityT) and isinstance(b, t.QuantityT):
+        if isinstance(a, t.QuantityT | t.VectorT) and type(a) is type(b):
             _same(a.dim, b.dim, "compare")
         elif type(a) is not type(b):
             raise SignatureError(f"cannot compare {a.describe()} with {b.describe()}")
+        differ = t.clash(a, b) if isinstance(a, t.ListT) else None
+        if differ is not None:
+            raise SignatureError(f"cannot compare a list of {differ.first} with one of "
+                                 f"{differ.second}")
         return t.BOOL
     if op in ("<", "<=", ">", ">="):
         if not (isinstance(a, t.QuantityT) and isinstance(b, t.QuantityT)):
@@ -1138,7 +1173,7 @@ def _call_type(c: _Checker, e: ast.Call, env: Env) -> t.Type:
                 f"{len(args)}", e.span)
         return t.UNKNOWN
     result = c.call(procedure, args, e.span, env)
-    env.locks.update(c.lock_effect(procedure.body, env.locks, frozenset({e.func})))
+    env.locks.update(c.call_lock_effect(e.func, env.locks))
     return result
 
 
@@ -1249,7 +1284,12 @@ def check(unit: ProgramUnit, overrides: Mapping[str, str] | None = None,
           limits: Mapping[str, AxisLimits] | None = None) -> CheckResult:
     """Check a loaded program; `overrides` are `--set` texts, `limits` the machine's travel."""
     checker = _Checker(unit, limits)
-    name = checker.run(overrides or {})
+    try:
+        name = checker.run(overrides or {})
+    except RecursionError:  # deep expressions inside deep chains of checked calls
+        checker.error("the program nests procedure calls and expressions too deeply to be "
+                      "checked; split deep expressions or call chains", unit.root.span)
+        name = unit.root_path.stem
     anchors = _include_anchors(unit)
 
     def program_order(d: Diagnostic) -> tuple[tuple[int, int], ...]:

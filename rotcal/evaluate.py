@@ -17,7 +17,9 @@ from rotcal.values import (
     Value,
     attribute,
     binary,
+    checked,
     index,
+    list_of,
     literal,
     make_vector,
     negate,
@@ -66,7 +68,7 @@ class Evaluator:
             ast.Bool: lambda e: e.value,
             ast.Name: self.lookup,
             ast.VectorExpr: lambda e: make_vector(tuple(self(i) for i in e.items)),
-            ast.ListExpr: lambda e: tuple(self(i) for i in e.items),
+            ast.ListExpr: lambda e: list_of(tuple(self(i) for i in e.items)),
             ast.Unary: self._unary,
             ast.Binary: self._binary,
             ast.Attribute: lambda e: attribute(self(e.target), e.name),
@@ -113,7 +115,7 @@ class Evaluator:
         args = [self(a) for a in e.args]
         builtin = BUILTINS.get(e.func)
         if builtin is not None:
-            return builtin.evaluate(args)
+            return checked(lambda: builtin.evaluate(args))
         if e.func in RUNTIME_FUNCTIONS:
             return self.actions.call_runtime(e, args)
         return self.actions.call_procedure(e, args)

@@ -9,6 +9,7 @@ protocol, image measurements through a `Vision` object.
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 import time
 import traceback
@@ -44,8 +45,7 @@ from rotcal.units import (
     DimensionError,
     Quantity,
     display_unit,
-    lookup_unit,
-    suffix_unit,
+    suffix_mismatch,
 )
 from rotcal.values import (
     EvalError,
@@ -54,6 +54,7 @@ from rotcal.values import (
     Value,
     Vector,
     kind_of,
+    list_of,
     quantity,
     sequence,
     truth,
@@ -72,6 +73,7 @@ from rotcal.vision.types import (
     VisionError,
 )
 from rotcal.vision.types import Region as PixelRegion
+from rotcal.walk import descendants
 from rotcal.written import written_unit
 
 MAX_CALL_DEPTH = 64
@@ -179,20 +181,24 @@ class Interpreter:
         """Run the program; however it ends, the machine is stopped if it did not complete,
         the record is written, and only then is a calibration committed to the store."""
         error: dict[str, Any] | None = None
+        shutdown.start_raising()
         try:
-            self._clock0 = self.machine.clock_s()
-            self.record.journal("start", program=self.program.name, params={
-                k: value_json(v, k) for k, v in self.program.params.items()})
-            for axis in ("X", "Y", "Z"):
-                if self.machine.axes.is_locked(axis):
-                    self.machine.axes.unlock(axis)
-            self._block(self.program.unit.root.statements)
-        except BaseException as exc:
-            shutdown.stop_raising()
-            error = self._abort(exc)
-            if not isinstance(exc, Exception | KeyboardInterrupt | shutdown.Interrupted):
-                raise
-        shutdown.stop_raising()
+            try:
+                self._clock0 = self.machine.clock_s()
+                self.record.journal("start", program=self.program.name, params={
+                    k: value_json(v, k) for k, v in self.program.params.items()})
+                for axis in ("X", "Y", "Z"):
+                    if self.machine.axes.is_locked(axis):
+                        self.machine.axes.unlock(axis)
+                self._block(self.program.unit.root.statements)
+                shutdown.stop_raising()
+            except BaseException as exc:
+                shutdown.stop_raising()
+                error = self._abort(exc)
+                if not isinstance(exc, Exception | KeyboardInterrupt | shutdown.Interrupted):
+                    raise
+        except shutdown.Interrupted as late:  # landed before stop_raising took effect
+            error = self._abort(late)
         return self._finish(error)
 
     def _finish(self, error: dict[str, Any] | None) -> RunOutcome:
@@ -278,6 +284,9 @@ class Interpreter:
             message = "interrupted by SIGINT"
         elif isinstance(exc, RecordError):
             message = f"the run record cannot be written: {exc}"
+        elif isinstance(exc, RecursionError):
+            message = ("the program nests procedure calls and expressions too deeply to run; "
+                       "split deep expressions or call chains")
         else:
             message = f"internal error ({type(exc).__name__}: {exc}); please report it"
             self._journal_quietly("internal_error", traceback=traceback.format_exc())
@@ -314,8 +323,10 @@ class Interpreter:
                 self.progress(statement, time.monotonic() - self._started)
             try:
                 self._handlers[type(statement)](statement)
-            except EvalError as exc:
+            except (EvalError, uncertainty.BudgetError) as exc:
                 raise RunError(str(exc), statement.span) from None
+            except OverflowError as exc:  # a budget's squares, beyond a float's range
+                raise RunError(f"arithmetic overflow: {exc}", statement.span) from None
 
     # ------------------------------------------------------------ names and calls
     def _lookup(self, name: ast.Name) -> Value:
@@ -337,18 +348,24 @@ class Interpreter:
     def _set(self, name: str, value: Value) -> None:
         self.scopes[-1].variables[name] = value
 
-    def call_procedure(self, node: ast.Call, args: list[Value]) -> Value:
+    def call_procedure(self, node: ast.Call, args: list[Value], *,
+                       value_used: bool = True) -> Value:
         procedure = self.program.procedures[node.func]
         if len(self.scopes) > MAX_CALL_DEPTH:
             raise RunError(f"procedures call each other more than {MAX_CALL_DEPTH} deep",
                            node.span)
         self._log("call", node.span, procedure=node.func)
+        for name, arg in zip(procedure.params, args, strict=True):
+            _refuse_mismatch(name, arg, node.span)
         self.scopes.append(_Scope(dict(zip(procedure.params, args, strict=True)), node.func,
                                   node.span))
         caller = self.current
         value: Value = ()
         try:
             self._block(procedure.body)
+            if value_used and _returns_a_value(procedure):
+                raise RunError(f"procedure '{node.func}' ended without returning a value, "
+                               "and this call uses one", node.span)
         except _Return as ret:
             value = ret.value if ret.value is not None else ()
         # on an error the scope stays: the abort names the calls under way and keeps the
@@ -359,7 +376,12 @@ class Interpreter:
 
     # ------------------------------------------------------------ statements
     def _expression(self, s: ast.ExprStmt) -> None:
-        self.evaluate(s.value)
+        call = s.value
+        if isinstance(call, ast.Call) and call.func in self.program.procedures:
+            # a call on a line of its own: whatever it returns, or not, is not used
+            self.call_procedure(call, [self.evaluate(a) for a in call.args], value_used=False)
+        else:
+            self.evaluate(s.value)
 
     def _include(self, s: ast.Include) -> None:
         included = self.program.unit.include_of(s)
@@ -375,16 +397,12 @@ class Interpreter:
     def _bind(self, name: str, value: Value, span: ast.Span) -> None:
         """Give `name` a value, refusing one whose unit contradicts the name's suffix
         (`x_deg` holding a length): the checker's rule, where it could not know the type."""
-        unit = suffix_unit(name)
-        dims = {v.dim for v in _quantities_in(value)}
-        if unit is not None and dims and dims != {lookup_unit(unit).dimension}:
-            shown = "µm" if unit == "um" else unit
-            raise RunError(f"'{name}' says {shown} but its value is {kind_of(value)}", span)
+        _refuse_mismatch(name, value, span)
         self._set(name, value)
 
     def _append(self, s: ast.Append) -> None:
         current = sequence(self._lookup(ast.Name(id=s.name, span=s.span)), f"'{s.name}'")
-        self._bind(s.name, (*current, self.evaluate(s.value)), s.span)
+        self._bind(s.name, list_of((*current, self.evaluate(s.value))), s.span)
 
     def _length(self, expr: ast.Expr, what: str) -> float:
         q = self.evaluate.quantity(expr, what)
@@ -598,6 +616,7 @@ class Interpreter:
                     raise RunError("a calibration's direction cannot be zero", item.span)
                 calibration["direction"] = [c / norm for c in d]
             else:
+                _refuse_mismatch(item.name, value, item.span)
                 calibration[item.name] = value_json(value, item.name)
         if self.store is not None:
             self.pending = calibration  # committed once the record says completed
@@ -640,6 +659,7 @@ class Interpreter:
             trials = whole_number(self.evaluate(s.trials), "the number of trials")
             seed = 1 if s.seed is None else whole_number(self.evaluate(s.seed), "the seed")
             mc = uncertainty.monte_carlo(components, trials, seed)
+        _refuse_mismatch(s.name, Quantity(combined.uc, output), s.span)
         fields: dict[str, Value] = {"uc": Quantity(combined.uc, output),
                                     "U": Quantity(combined.U, output), "k": Quantity(k)}
         if mc is not None:
@@ -847,6 +867,22 @@ class Interpreter:
                             residual_px=m.residual_px, points_used=m.points_used,
                             points_found=m.points_found, polarity=m.polarity)
         return Record("edge", fields)
+
+
+@functools.cache
+def _returns_a_value(procedure: ast.Procedure) -> bool:
+    """Whether some `return` in the procedure gives a value (then every path must)."""
+    return any(isinstance(n, ast.Return) and n.value is not None
+               for s in procedure.body for n in descendants(s))
+
+
+def _refuse_mismatch(name: str, value: Value, span: ast.Span) -> None:
+    """The suffix rule at run time (`x_deg` cannot hold a length), for every name a value
+    is given: variables, procedure parameters, saved calibration values, budgets."""
+    for q in _quantities_in(value):
+        problem = suffix_mismatch(name, q.dim)
+        if problem is not None:
+            raise RunError(problem, span)
 
 
 def _quantities_in(value: Value) -> list[Quantity | Vector]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import tempfile
 import time
@@ -205,9 +206,12 @@ class RunRecord:
     def journal(self, event: str, **fields: Any) -> None:
         """One line, flushed at once; a failed write raises RecordError."""
         entry = {"t_s": round(time.time() - self.started, 6), "event": event, **fields}
-        line = json.dumps(entry, ensure_ascii=False, default=str) + "\n"
         try:
-            self._journal.write(line)
+            line = json.dumps(entry, ensure_ascii=False, default=str, allow_nan=False)
+        except ValueError:  # a number JSON cannot hold: written as null, the line stays JSON
+            line = json.dumps(_finite(entry), ensure_ascii=False, default=str)
+        try:
+            self._journal.write(line + "\n")
             self._journal.flush()
         except (OSError, ValueError) as exc:  # ValueError: written after a failure closed it
             raise RecordError(f"cannot write {self.out_dir / 'journal.jsonl'}: {exc}") from None
@@ -263,6 +267,8 @@ class RunRecord:
             write_json_atomic(self.result_path, result)
         except OSError as exc:
             raise RecordError(f"cannot write {self.result_path}: {exc.strerror or exc}") from None
+        except ValueError as exc:  # a number JSON cannot hold (not finite): never half-written
+            raise RecordError(f"cannot write {self.result_path}: {exc}") from None
         return result
 
     def close(self) -> None:
@@ -270,6 +276,17 @@ class RunRecord:
         none of them here."""
         with contextlib.suppress(OSError):
             self._journal.close()
+
+
+def _finite(data: Any) -> Any:
+    """`data` with every number that is not finite (inf, nan) as None."""
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, dict):
+        return {k: _finite(v) for k, v in data.items()}
+    if isinstance(data, list | tuple):
+        return [_finite(v) for v in data]
+    return data
 
 
 def _iso(t: float) -> str:

@@ -1,11 +1,11 @@
 """One way for a run to end when the process is told to stop: SIGINT, SIGTERM or SIGHUP.
 
-While the handlers are installed (by the command line), the first
-of these signals raises `Interrupted` in the main thread, wherever the run is: the
+While the handlers are installed (by the command line), the first of these signals during
+a run (`start_raising()`) raises `Interrupted` in the main thread, wherever the run is: the
 interpreter then stops the machine and writes its record as aborted, naming the signal. From
 that moment, and once a run writes its record and commits its calibration
-(`stop_raising()`), a signal is only noted: a second Ctrl-C cannot cut the shutdown short
-and leave a half-written record or a calibration without its run.
+(`stop_raising()`), a signal is caught and passed over: a second Ctrl-C cannot cut the
+shutdown short and leave a half-written record or a calibration without its run.
 """
 
 from __future__ import annotations
@@ -30,13 +30,12 @@ class Interrupted(BaseException):
 
 
 class _State:
+    installed: ClassVar[bool] = False
     raising: ClassVar[bool] = True
-    noted: ClassVar[list[str]] = []
 
 
 def _handler(signum: int, frame: FrameType | None) -> None:
     name = signal.Signals(signum).name
-    _State.noted.append(name)
     if _State.raising:
         _State.raising = False  # the shutdown that follows runs to its end
         raise Interrupted(name)
@@ -46,7 +45,7 @@ def install_signal_handlers() -> dict[int, Any]:
     """Install the handlers; returns the ones they replace. A signal the process was started
     with ignored (`nohup`, a background job's SIGINT) stays ignored."""
     previous = {s: signal.getsignal(s) for s in SIGNALS}
-    _State.raising, _State.noted = True, []
+    _State.installed, _State.raising = True, True
     for s, handler in previous.items():
         if handler is not signal.SIG_IGN:
             signal.signal(s, _handler)
@@ -62,11 +61,19 @@ def handling_signals() -> Iterator[None]:
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
+        _State.installed = False
+
+
+def start_raising() -> None:
+    """A run begins: while the handlers are installed, the next signal interrupts it (a
+    process, or a test, may run several)."""
+    if _State.installed:
+        _State.raising = True
 
 
 def stop_raising() -> None:
     """The run is ending (aborting, or writing its record and committing its calibration):
-    from now on a signal is noted, never raised, so nothing can cut that short."""
+    from now on a signal is passed over, never raised, so nothing can cut that short."""
     _State.raising = False
 
 
@@ -76,8 +83,3 @@ def ignore_signals() -> None:
     library threads would take a signal merely blocked in the main thread.)"""
     for s in SIGNALS:
         signal.signal(s, signal.SIG_IGN)
-
-
-def noted() -> tuple[str, ...]:
-    """The signals received so far, in order (raised or only noted)."""
-    return tuple(_State.noted)

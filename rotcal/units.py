@@ -204,3 +204,14 @@ def suffix_unit(name: str) -> str | None:
     """The unit a name's suffix asks its value to be shown in (`u1_um` → `um`)."""
     head, sep, tail = name.rpartition("_")
     return tail if sep and head and tail in SUFFIX_UNITS else None
+
+
+def suffix_mismatch(name: str, dim: Dimension) -> str | None:
+    """Why a value of `dim` cannot be named `name` (`x_deg` holding a length), if it cannot:
+    the one rule the checker and the interpreter both apply."""
+    unit = suffix_unit(name)
+    if unit is None or lookup_unit(unit).dimension == dim:
+        return None
+    shown = "µm" if unit == "um" else unit
+    what = "a plain number" if dim.is_dimensionless else f"in {display_unit(dim)}"
+    return f"'{name}' says {shown} but its value is {what}"

@@ -8,6 +8,7 @@ Values: `Quantity` (a number with a dimension), `Vector` (components sharing one
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -111,9 +112,13 @@ def whole_number(value: Value, what: str) -> int:
     return int(q.value)
 
 
-def _checked(fn: Callable[[], Value]) -> Value:
+def checked(fn: Callable[[], Value]) -> Value:
+    """`fn()`, its arithmetic errors in a user's words and its result finite (numpy's
+    overflow warnings are the same error, said once)."""
     try:
-        result = fn()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            result = fn()
     except DimensionError as exc:
         raise EvalError(str(exc)) from None
     except (OverflowError, ZeroDivisionError, ValueError) as exc:
@@ -125,10 +130,15 @@ def _checked(fn: Callable[[], Value]) -> Value:
 
 
 def _floats(value: Value) -> tuple[float, ...]:
+    """Every number a value holds: a list's items and a record's fields too."""
     if isinstance(value, Quantity):
         return (value.value,)
     if isinstance(value, Vector):
         return value.values
+    if isinstance(value, tuple):
+        return tuple(x for item in value for x in _floats(item))
+    if isinstance(value, Record):
+        return tuple(x for item in value.fields.values() for x in _floats(item))
     return ()
 
 
@@ -179,6 +189,7 @@ def _pow(a: Value, b: Value) -> Value:
 
 def _compare(a: Value, b: Value, op: str) -> bool:
     if op in ("==", "!=") and type(a) is type(b) and not isinstance(a, Quantity):
+        _same_units(a, b)
         return (a == b) == (op == "==")
     x, y = quantity(a, "a compared value"), quantity(b, "a compared value")
     add_dimension(x.dim, y.dim, "compare")
@@ -186,6 +197,15 @@ def _compare(a: Value, b: Value, op: str) -> bool:
         "==": x.value == y.value, "!=": x.value != y.value, "<": x.value < y.value,
         "<=": x.value <= y.value, ">": x.value > y.value, ">=": x.value >= y.value,
     }[op]
+
+
+def _same_units(a: Value, b: Value) -> None:
+    """Vectors, or lists item by item, compared for equality share their units."""
+    if isinstance(a, Vector | Quantity) and type(a) is type(b):
+        add_dimension(a.dim, b.dim, "compare")
+    elif isinstance(a, tuple) and isinstance(b, tuple):
+        for x, y in zip(a, b, strict=False):
+            _same_units(x, y)
 
 
 _BINARY: dict[str, Callable[[Value, Value], Value]] = {
@@ -201,7 +221,7 @@ _BINARY: dict[str, Callable[[Value, Value], Value]] = {
 
 def binary(op: str, a: Value, b: Value) -> Value:
     """`a op b` for the arithmetic and comparison operators (not `and`/`or`)."""
-    return _checked(lambda: _BINARY[op](a, b))
+    return checked(lambda: _BINARY[op](a, b))
 
 
 def negate(a: Value) -> Value:
@@ -210,6 +230,33 @@ def negate(a: Value) -> Value:
     if isinstance(a, Vector):
         return Vector(tuple(-x for x in a.values), a.dim)
     raise EvalError(f"cannot negate {kind_of(a)}")
+
+
+def _differ(a: Value, b: Value) -> str | None:
+    """How two values differ as items of one list (kind, unit, a record's fields), if so."""
+    if type(a) is not type(b) or (isinstance(a, Record) and isinstance(b, Record)
+                                  and a.kind != b.kind):
+        return f"{kind_of(a)} and {kind_of(b)}"
+    if isinstance(a, Quantity | Vector) and isinstance(b, Quantity | Vector) and a.dim != b.dim:
+        return f"{display_unit(a.dim)} and {display_unit(b.dim)}"
+    if isinstance(a, Record) and isinstance(b, Record):
+        for name in a.fields.keys() & b.fields.keys():
+            differ = _differ(a.fields[name], b.fields[name])
+            if differ is not None:
+                return f"results whose {name} differ ({differ})"
+    if isinstance(a, tuple) and isinstance(b, tuple) and a and b:
+        return _differ(a[0], b[0])
+    return None
+
+
+def list_of(items: tuple[Value, ...]) -> tuple[Value, ...]:
+    """A list's items, which must be of one kind and one unit (the checker's rule, where it
+    could not know the types)."""
+    for item in items[1:]:
+        differ = _differ(items[0], item)
+        if differ is not None:
+            raise EvalError(f"a list's items are of one kind and one unit, not {differ}")
+    return items
 
 
 def make_vector(items: tuple[Value, ...]) -> Vector:

@@ -13,11 +13,13 @@ from __future__ import annotations
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from rotcal.check import check
+from rotcal.check import _Checker, check
 from rotcal.interpreter import Interpreter
 from rotcal.loader import load_program
 from rotcal.record import RunRecord
@@ -161,3 +163,45 @@ def test_only_the_value_in_use_is_held_to_its_range(tmp_path: Path) -> None:
     assert _range_errors(tmp_path, {"W": "10mm", "span": "2mm"}) == []
     assert _range_errors(tmp_path, {"W": "10mm", "span": "0mm"}) == [
         "--set span=0mm: 'span' admits (0 mm, 100 mm), not 0 mm"]
+
+
+def _chain_of_procedures(count: int, nesting: int = 0) -> str:
+    """p0 calls p1 twice (arguments as given, then swapped), p1 calls p2 twice, ...; the
+    first call inside `nesting` levels of an expression."""
+    lines = ['program "chain"']
+    for i in range(count - 1):
+        call = "-(" * nesting + f"p{i + 1}(a, b)" + ")" * nesting  # the call inside it all
+        lines += [f"procedure p{i}(a, b)", f"    x = {call}",
+                  f"    y = p{i + 1}(b, a)", "    return x", "end"]
+    lines += [f"procedure p{count - 1}(a, b)", "    return a", "end",
+              "r = p0(1 mm, 2 mm)", "report r"]
+    return "\n".join(lines) + "\n"
+
+
+def _checked(tmp: Path, text: str) -> list[str]:
+    path = tmp / "chain.mprog"
+    path.write_text(text, encoding="utf-8")
+    loaded = load_program(path, path.name)
+    assert loaded.unit is not None
+    return [d.message for d in check(loaded.unit).errors]
+
+
+def test_a_tree_of_calls_is_walked_once_per_procedure_and_entry_state(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The lock analysis of 30 procedures, each calling the next twice (2^30 paths), walks
+    each procedure's body a bounded number of times; it once walked every path."""
+    walks: list[int] = []
+    real = _Checker.lock_effect
+
+    def counted(self: _Checker, *args: Any, **kwargs: Any) -> Any:
+        walks.append(1)
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(_Checker, "lock_effect", counted)
+    assert _checked(tmp_path, _chain_of_procedures(30)) == []
+    assert len(walks) < 30 * 10
+
+
+def test_calls_too_deep_for_the_checker_are_a_diagnostic_not_a_crash(tmp_path: Path) -> None:
+    errors = _checked(tmp_path, _chain_of_procedures(34, nesting=20))
+    assert errors and all("too deeply" in e for e in errors), errors

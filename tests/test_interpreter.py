@@ -496,7 +496,7 @@ def test_later_defaults_follow_an_override(tmp_path: Path) -> None:
     ("check W between c.nominal and c.angle", "'W' is a quantity in mm but a limit is a "
                                              "quantity in deg"),
     ("s = sin(c.plain)", "sin() takes an angle, not a number (3): write 3 deg"),
-    ("w_deg = c.nominal", "'w_deg' says deg but its value is a quantity in mm"),
+    ("w_deg = c.nominal", "'w_deg' says deg but its value is in mm"),
     ("b = c.nominal < c.angle", "cannot compare mm and deg"),
 ])
 def test_units_never_guessed_at_run_time(tmp_path: Path, line: str, message: str) -> None:
@@ -712,3 +712,54 @@ def test_a_failed_write_at_any_write_leaves_a_true_record(data: st.DataObject) -
         if not completed and result.get("error", {}).get("line"):
             assert "No space left on device" in result["error"]["message"]
         assert all(isinstance(line, dict) for line in lines)
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ('f = fit_line([0 mm, 1 mm, 2 mm], [1e308 mm, -1e308 mm, 1e308 mm])\n',
+     "the result is not a finite number"),
+    ("budget b_mm \"x\"\n    big = type B uniform 1e200 mm\nend\n", "arithmetic overflow"),
+    ("budget b_mm \"x\"\n    one = type A single [1 mm]\nend\n", "needs at least two values"),
+    ("procedure pick(flag)\n    if flag\n        return 5 mm\n    end\nend\nx = pick(false)\n",
+     "procedure 'pick' ended without returning a value, and this call uses one"),
+])
+def test_what_a_run_cannot_compute_aborts_at_its_line(tmp_path: Path, text: str,
+                                                      message: str) -> None:
+    """Review of issue 16-17: a non-finite result, an overflowing or too small budget, a
+    procedure that falls off its end where its value is used: each a located abort (exit 3),
+    never an internal error, never a list `()` taken for a value."""
+    outcome, _ = run_text(tmp_path, text + "y = 1 mm\nreport y\n")
+    assert outcome.exit_code == 3 and outcome.error is not None
+    assert message in outcome.error["message"]
+    assert "internal error" not in outcome.error["message"]
+    assert result_json(tmp_path)["status"] == "aborted"
+
+
+def test_a_procedure_called_on_a_line_of_its_own_may_end_without_a_value(
+        tmp_path: Path) -> None:
+    outcome, _ = run_text(tmp_path, "procedure pick(flag)\n    if flag\n        return 5 mm\n"
+                                    "    end\nend\npick(false)\nx = pick(true)\nreport x\n")
+    assert outcome.exit_code == 0
+    assert outcome.result["values"]["x"]["value"] == pytest.approx(5.0)
+
+
+@pytest.mark.parametrize(("line", "message"), [
+    ("xs = [1 mm, c.angle]", "a list's items are of one kind and one unit, not mm and deg"),
+    ("xs = [1 mm]\nappend xs c.angle", "a list's items are of one kind and one unit"),
+    ("procedure show(offset_um)\n    return offset_um\nend\nxs = show(c.angle)",
+     "'offset_um' says µm but its value is in deg"),
+    ("xs = c.angle\nsave calibration origin (1 mm, 1 mm, 1 mm), direction (0, 0, 1), "
+     "tilt_um xs", "'tilt_um' says µm but its value is in deg"),
+    ("v = (c.nominal, c.nominal, c.nominal)\nw = (c.angle, c.angle, c.angle)\nxs = v == w",
+     "cannot compare mm and deg"),
+])
+def test_one_unit_per_list_name_and_comparison_at_run_time(tmp_path: Path, line: str,
+                                                           message: str) -> None:
+    """Where the checker cannot know the units (a stored calibration's fields), lists,
+    procedure parameters, saved values and equality keep the same rules at run time."""
+    store = SqliteStore(tmp_path / "store.sqlite")
+    store.save("limits", str(tmp_path), {"nominal": {"value": 20.0, "unit": "mm"},
+                                         "angle": {"value": 5.0, "unit": "deg"}}, {})
+    outcome, _ = run_text(tmp_path, f'c = calibration("limits")\n{line}\nreport xs\n',
+                          store=store)
+    assert outcome.exit_code == 3 and outcome.error is not None
+    assert message in outcome.error["message"]

@@ -15,6 +15,7 @@ from rotcal.shutdown import (
     handling_signals,
     ignore_signals,
     install_signal_handlers,
+    stop_raising,
 )
 
 SUBCOMMANDS = ("check", "run", "report", "edge", "focus", "sim")
@@ -46,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def script() -> int:
     """The `rotcal` command and `python -m rotcal`: the handlers stay until the process
-    ends, so a signal in its last moments is noted, never a traceback or a kill."""
+    ends, so a signal in its last moments is passed over, never a traceback or a kill."""
     install_signal_handlers()
     status = _command(None)
     ignore_signals()
@@ -70,4 +71,6 @@ def _command(argv: list[str] | None) -> int:
         print(f"{command}: internal error ({type(exc).__name__}: {exc}); please "
               "report it with the command and its input", file=sys.stderr)
         return 70
+    finally:
+        stop_raising()  # the command is done: a signal from here on is passed over
     return status
