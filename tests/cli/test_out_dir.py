@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -53,21 +54,85 @@ def test_a_folder_that_is_not_empty_is_refused(tmp_path: Path,
     assert (out / "images" / "capture_0001.png").read_bytes() == b"an earlier run's image"
 
 
-def test_overwrite_empties_the_folder_then_runs(tmp_path: Path) -> None:
-    out = tmp_path / "out"
+def _earlier_record(out: Path) -> None:
+    """What a run leaves, and an atomic write cut short by a kill."""
     (out / "images").mkdir(parents=True)
     (out / "images" / "capture_0042.png").write_bytes(b"old")
-    (out / "notes.txt").write_text("old", encoding="utf-8")
-    outside = tmp_path / "keep.txt"
-    outside.write_text("beside the folder", encoding="utf-8")
-    (out / "link").symlink_to(outside)
+    for name in ("result.json", "journal.jsonl", "report.html", ".result.json.k2j4x.tmp",
+                 ".report.html.9a8b.tmp"):
+        (out / name).write_text("old", encoding="utf-8")
+
+
+def test_overwrite_empties_an_earlier_record_then_runs(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    _earlier_record(out)
     assert _run(tmp_path, out, "--overwrite") == 0
     assert sorted(p.name for p in out.iterdir()) == ["images", "journal.jsonl", "report.html",
                                                       "result.json"]
     assert list((out / "images").iterdir()) == []  # the old image is gone; this run saved none
-    assert outside.read_text(encoding="utf-8") == "beside the folder"  # a link, not followed
     result = json.loads((out / "result.json").read_text(encoding="utf-8"))
     assert result["status"] == "completed"
+
+
+def _link_to_outside(out: Path, name: str) -> None:
+    outside = out.parent / "keep.txt"
+    outside.write_text("beside the folder", encoding="utf-8")
+    (out / name).symlink_to(outside)
+
+
+FOREIGN: list[tuple[str, Callable[[Path], object]]] = [
+    ("notes.txt", lambda out: (out / "notes.txt").write_text("mine", encoding="utf-8")),
+    ("scenes", lambda out: (out / "scenes").mkdir()),
+    ("images/notes.txt",
+     lambda out: (out / "images" / "notes.txt").write_text("mine", encoding="utf-8")),
+    ("images/old", lambda out: (out / "images" / "old").mkdir()),
+    ("journal.jsonl.bak",
+     lambda out: (out / "journal.jsonl.bak").write_text("mine", encoding="utf-8")),
+    ("link", lambda out: _link_to_outside(out, "link")),
+    ("images/capture_0043.png", lambda out: _link_to_outside(out, "images/capture_0043.png")),
+]
+
+
+@pytest.mark.usefixtures("never_built")
+@pytest.mark.parametrize(("foreign", "make"), FOREIGN, ids=[f for f, _ in FOREIGN])
+def test_overwrite_refuses_a_folder_that_holds_more_than_a_record(
+        tmp_path: Path, foreign: str, make: Callable[[Path], object],
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """Anything a run never writes is the user's: refused, and nothing at all is deleted."""
+    out = tmp_path / "out"
+    _earlier_record(out)
+    make(out)
+    before = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
+    assert _run(tmp_path, out, "--overwrite") == 1
+    err = _error(capsys)
+    assert (f"--overwrite empties only an earlier run's record, and {out} holds "
+            f"{out / foreign}, which is not part of one; choose another folder") in err
+    assert "nothing was moved" in err
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == before
+    assert (out / "images" / "capture_0042.png").read_bytes() == b"old"
+
+
+@pytest.mark.usefixtures("never_built")
+def test_overwrite_keeps_the_files_a_program_includes(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """`cd ow/other; rotcal run ../prog.mprog --out ../lib --overwrite`: the folder holds the
+    program's include (and notes), none of which the program, store or current folder
+    protect."""
+    ow = tmp_path / "ow"
+    (ow / "other").mkdir(parents=True)
+    (ow / "lib").mkdir()
+    (ow / "lib" / "two.mprog").write_text("procedure two()\n    y = 2 mm\n    report y\nend\n",
+                                         encoding="utf-8")
+    (ow / "lib" / "notes.txt").write_text("mine", encoding="utf-8")
+    (ow / "prog.mprog").write_text('program "p"\ninclude "lib/two.mprog"\ntwo()\n',
+                                   encoding="utf-8")
+    monkeypatch.chdir(ow / "other")
+    assert main(["run", "../prog.mprog", "--out", "../lib", "--overwrite", "--quiet",
+                 "--store", str(tmp_path / "cal.sqlite")]) == 1
+    assert ("holds ../lib/notes.txt, which is not part of one; choose another folder"
+            in _error(capsys))
+    assert sorted(p.name for p in (ow / "lib").iterdir()) == ["notes.txt", "two.mprog"]
 
 
 def test_an_empty_folder_needs_no_overwrite(tmp_path: Path) -> None:
