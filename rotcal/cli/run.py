@@ -7,7 +7,9 @@ Exit status: 0 done and every check passed, 1 invalid program (nothing moved), 3
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
+import os
 import sys
 import time
 from pathlib import Path
@@ -154,12 +156,12 @@ def run_program(args: argparse.Namespace) -> int:
         _close(machine)
     if progress is not None:
         progress.done()
-    _summary(outcome, out, sys.stdout)
     try:
         write_report(out)
     except (ReportError, OSError) as exc:
         print(f"rotcal run: warning: no report ({exc}); 'rotcal report {out}' retries",
               file=sys.stderr)
+    _summary(outcome, out, sys.stdout)
     return outcome.exit_code
 
 
@@ -175,6 +177,40 @@ def _close(machine: object) -> None:
 
 
 def _summary(outcome: RunOutcome, out: Path, stream: TextIO) -> None:
+    """Print the run's values, checks and ending. The record and its report are written
+    already, so a console that is gone (stdout a pipe whose reader closed, as `| head`
+    does) loses only its lines: an abort's message still goes to stderr, and the exit code
+    stays the run's own."""
+    try:
+        _print_results(outcome, stream)
+        if outcome.error is None:
+            machine_time = outcome.result["provenance"].get("machine_time_s", 0.0)
+            print(f"run {outcome.status} ({machine_time:.1f} s machine time); record in {out}",
+                  file=stream)
+        stream.flush()  # a broken pipe shows here, not in Python's own flush at exit
+    except OSError:
+        _discard_output(stream)
+    if outcome.error is not None:
+        e = outcome.error
+        print(f"{e['file']}:{e['line']}:{e['column']}: error: {e['message']}", file=sys.stderr)
+        if e.get("called_from"):
+            print(f"  {call_chain_text(e['called_from'])}", file=sys.stderr)
+        print(f"run aborted; partial record in {out}", file=sys.stderr)
+
+
+def _discard_output(stream: TextIO) -> None:
+    """Point `stream`'s descriptor at the null device, so that what it still buffers is
+    flushed there at exit instead of failing again (the Python docs' advice for SIGPIPE)."""
+    with contextlib.suppress(OSError, ValueError):  # a stream without a descriptor
+        fd = stream.fileno()
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(devnull, fd)
+        finally:
+            os.close(devnull)
+
+
+def _print_results(outcome: RunOutcome, stream: TextIO) -> None:
     result = outcome.result
     for name, entry in result["values"].items():
         for line in console.reported_lines(name, entry):
@@ -187,13 +223,3 @@ def _summary(outcome: RunOutcome, out: Path, stream: TextIO) -> None:
             print(line, file=stream)
     if "nominal_pixel_size" in provenance:
         print(console.nominal_pixel_line(provenance["nominal_pixel_size"]), file=stream)
-    if outcome.error is not None:
-        e = outcome.error
-        print(f"{e['file']}:{e['line']}:{e['column']}: error: {e['message']}", file=sys.stderr)
-        if e.get("called_from"):
-            print(f"  {call_chain_text(e['called_from'])}", file=sys.stderr)
-        print(f"run aborted; partial record in {out}", file=sys.stderr)
-    else:
-        machine_time = provenance.get("machine_time_s", 0.0)
-        print(f"run {outcome.status} ({machine_time:.1f} s machine time); record in {out}",
-              file=stream)

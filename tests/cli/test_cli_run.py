@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -199,3 +200,31 @@ def test_an_error_in_a_library_procedure_names_its_caller(
     error = _result(out)["error"]
     assert isinstance(error, dict)
     assert [c["procedure"] for c in error["called_from"]] == ["step", "twice"]
+
+
+@pytest.mark.parametrize(("last", "code", "status"), [
+    ("check x within 1 mm ± 1 um", 0, "completed"),
+    ("check x within 2 mm ± 1 um", 4, "completed"),
+    ("y = x / (x - x)", 3, "aborted"),
+], ids=["passed", "failed-check", "aborted"])
+def test_a_closed_stdout_loses_only_the_console_lines(tmp_path: Path, last: str, code: int,
+                                                      status: str) -> None:
+    """stdout a pipe whose reader is gone (`| head` that has read enough): the run keeps its
+    own exit code, its report and its error message, and says nothing of a broken pipe."""
+    program = tmp_path / "table.mprog"
+    program.write_text(f'program "table"\nx = 1 mm\nreport x\n{last}\n', encoding="utf-8")
+    out = tmp_path / "out"
+    reader, writer = os.pipe()
+    os.close(reader)  # closed before the run prints: every write to stdout meets EPIPE
+    try:
+        done = subprocess.run([sys.executable, "-m", "rotcal", "run", str(program), "--out",
+                               str(out), "--quiet"], stdout=writer, stderr=subprocess.PIPE,
+                              text=True, check=False, timeout=60)
+    finally:
+        os.close(writer)
+    assert "internal error" not in done.stderr and "Traceback" not in done.stderr
+    assert "Broken pipe" not in done.stderr and "BrokenPipeError" not in done.stderr
+    assert done.returncode == code
+    assert (out / "report.html").is_file()
+    assert _result(out)["status"] == status
+    assert ("division by zero" in done.stderr) == (status == "aborted")
