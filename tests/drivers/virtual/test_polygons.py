@@ -56,11 +56,13 @@ def test_subtract_leaves_what_the_intersection_does_not_hold(a: pg.Polygon, b: p
                                                               ) -> None:
     pieces = pg.subtract(a, b)
     scale = max(_area(a), 1.0)
+    # a shoelace area far from the origin rounds by about eps·|x|²·n (|x| ~ 1000 px here)
+    rounding = 1e-14 * float(np.abs(a).max()) ** 2 * len(a)
     rest = sum(_area(p) for p in pieces)
-    assert abs(rest + _area(pg.intersect(a, b)) - _area(a)) <= 1e-8 * scale
+    assert abs(rest + _area(pg.intersect(a, b)) - _area(a)) <= 1e-8 * scale + rounding
     for p in pieces:  # each piece lies in a and meets b in no area
-        assert _area(pg.intersect(p, a)) >= _area(p) * (1 - 1e-9) - 1e-9 * scale
-        assert _area(pg.intersect(p, b)) <= 1e-8 * scale
+        assert _area(pg.intersect(p, a)) >= _area(p) * (1 - 1e-9) - 1e-9 * scale - rounding
+        assert _area(pg.intersect(p, b)) <= 1e-8 * scale + rounding
 
 
 def test_disjoint_or_empty_polygons_take_nothing_away() -> None:
