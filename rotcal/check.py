@@ -32,6 +32,7 @@ from rotcal.units import (
     Quantity,
     add_dimension,
     display_unit,
+    in_unit,
     lookup_unit,
     power_dimension,
     suffix_mismatch,
@@ -223,7 +224,7 @@ def _dimension_conflict(c: _Checker, name: str, symbols: list[Symbol]) -> None:
         return
     (dim_a, _), (dim_b, other) = list(first.items())[:2]
     where = max((d.span for d in other.definitions), key=lambda s: (s.line, s.column))
-    c.error(f"'{name}' is {_in_unit(dim_b)} here but {_in_unit(dim_a)} on another path",
+    c.error(f"'{name}' is {in_unit(dim_b)} here but {in_unit(dim_a)} on another path",
             where)
 
 
@@ -370,7 +371,7 @@ class _Checker:
                            "parameters", end.span)
                 return None
             if not isinstance(q, Quantity) or q.dim != default.dim:
-                self.error(f"'{s.name}' is {_in_unit(default.dim)} but this end of its range "
+                self.error(f"'{s.name}' is {in_unit(default.dim)} but this end of its range "
                            f"is {_describe_value(q)}", end.span)
                 return None
             ends.append(q)
@@ -427,9 +428,7 @@ class _Checker:
         for p in procedure.params:
             env.symbols[p] = Symbol(t.UNKNOWN, frozenset([Definition(p, procedure.span, "loop")]),
                                     "var")
-        self.returns.append([])
         self.block(procedure.body, env)
-        self.returns.pop()
 
     def call(self, procedure: ast.Procedure, args: list[t.Type], span: ast.Span,
              env: Env) -> t.Type:
@@ -443,13 +442,11 @@ class _Checker:
         if len(self.calls) >= MAX_CHECKED_CALL_DEPTH:
             return t.UNKNOWN
         if len(self.signatures) >= MAX_CHECKED_SIGNATURES:
-            if not self.saturated:
+            if not self.saturated:  # said once, at the call where it happened
                 self.saturated = True
-                self.calls, outer = [], self.calls
-                self.warning(f"more than {MAX_CHECKED_SIGNATURES} distinct procedure calls: "
-                             "further ones are checked on their own only, and at run time",
-                             span)
-                self.calls = outer
+                self.diagnostics.append(Diagnostic(
+                    "warning", f"more than {MAX_CHECKED_SIGNATURES} distinct procedure calls: "
+                    "further ones are checked on their own only, and at run time", span))
             return t.UNKNOWN
         self.signatures[key] = t.UNKNOWN  # while its own body is checked (recursion)
         inner = Env({n: s for n, s in env.symbols.items() if s.kind == "param"},
@@ -780,8 +777,9 @@ def _named_quantity(c: _Checker, name: str, span: ast.Span, env: Env) -> Dimensi
 
 
 def _check_bounds(c: _Checker, name: str, span: ast.Span, env: Env,
-                  bounds: tuple[ast.Expr, ...]) -> None:
-    """The value and every limit (nominal, tolerance, guard) share one dimension."""
+                  bounds: tuple[ast.Expr, ...]) -> Dimension | None:
+    """The value and every limit (nominal, tolerance) share one dimension; the value's, if
+    known."""
     dim = _named_quantity(c, name, span, env)
     first = None if dim is None else (dim, f"'{name}' is")
     for bound in bounds:
@@ -793,12 +791,9 @@ def _check_bounds(c: _Checker, name: str, span: ast.Span, env: Env,
         if first is None:
             first = (ty.dim, "the first limit is")
         elif ty.dim != first[0]:
-            c.error(f"{first[1]} {_in_unit(first[0])} but this limit is {_in_unit(ty.dim)}",
+            c.error(f"{first[1]} {in_unit(first[0])} but this limit is {in_unit(ty.dim)}",
                     bound.span)
-
-
-def _in_unit(dim: Dimension) -> str:
-    return "a plain number" if dim.is_dimensionless else f"in {display_unit(dim)}"
+    return dim
 
 
 def _constant(c: _Checker, expr: ast.Expr) -> Quantity | None:
@@ -810,28 +805,21 @@ def _constant(c: _Checker, expr: ast.Expr) -> Quantity | None:
 
 
 def _check_within(c: _Checker, s: ast.CheckWithin, env: Env) -> None:
-    _check_bounds(c, s.name, s.span, env, (s.nominal, s.tolerance))
+    dim = _check_bounds(c, s.name, s.span, env, (s.nominal, s.tolerance))
     tolerance = _constant(c, s.tolerance)
     if tolerance is not None and tolerance.value < 0:
         c.error(f"a tolerance must be positive, not {tolerance}", s.tolerance.span)
     if s.guard is not None:
-        _check_expanded(c, s.guard, env, s.name, _checked_dim(s.name, env), "guard band")
+        _check_expanded(c, s.guard, env, s.name, dim, "guard band")
 
 
 def _check_between(c: _Checker, s: ast.CheckBetween, env: Env) -> None:
-    _check_bounds(c, s.name, s.span, env, (s.low, s.high))
+    dim = _check_bounds(c, s.name, s.span, env, (s.low, s.high))
     low, high = _constant(c, s.low), _constant(c, s.high)
     if low is not None and high is not None and low.dim == high.dim and low.value > high.value:
         c.error(f"the low limit {low} is above the high limit {high}", s.low.span)
     if s.guard is not None:
-        _check_expanded(c, s.guard, env, s.name, _checked_dim(s.name, env), "guard band")
-
-
-def _checked_dim(name: str, env: Env) -> Dimension | None:
-    """The dimension of the value a check names, if known (read without marking a use)."""
-    symbol = env.symbols.get(name)
-    ty = symbol.type if symbol is not None else t.UNKNOWN
-    return ty.dim if isinstance(ty, t.QuantityT) else None
+        _check_expanded(c, s.guard, env, s.name, dim, "guard band")
 
 
 def _check_expanded(c: _Checker, expr: ast.Expr, env: Env, name: str, dim: Dimension | None,

@@ -9,7 +9,6 @@ protocol, image measurements through a `Vision` object.
 from __future__ import annotations
 
 import contextlib
-import functools
 import math
 import time
 import traceback
@@ -157,6 +156,10 @@ class Interpreter:
         self.last_image: str | None = None  # where the last frame was saved, if it was
         self.current: ast.Stmt | None = None
         self.pending: dict[str, Any] | None = None  # the calibration to commit at the end
+        self._giving_values = {  # procedures some `return` of which gives a value
+            name for name, p in program.procedures.items()
+            if any(isinstance(n, ast.Return) and n.value is not None
+                   for s in p.body for n in descendants(s))}
         self.evaluate = Evaluator(self._lookup, self)
         self._param_defaults = {s.name: s.default for p in program.unit.programs()
                                 for s in p.statements if isinstance(s, ast.Param)}
@@ -243,8 +246,13 @@ class Interpreter:
         """An error of the run's end (a write, the store), placed at the line reached."""
         self._stop_machine()
         span = self.current.span if self.current is not None else self.program.unit.root.span
+        return self._error(message, span, [])
+
+    def _error(self, message: str, span: ast.Span, called_from: list[dict[str, Any]],
+               **more: Any) -> dict[str, Any]:
+        """The record's `error`, journaled as the run's `abort`."""
         error = {"message": message, "file": span.file, "line": span.line,
-                 "column": span.column, "called_from": []}
+                 "column": span.column, "called_from": called_from, **more}
         self._journal_quietly("abort", **error)
         return error
 
@@ -290,12 +298,9 @@ class Interpreter:
         else:
             message = f"internal error ({type(exc).__name__}: {exc}); please report it"
             self._journal_quietly("internal_error", traceback=traceback.format_exc())
-        error = {"message": message, "file": span.file, "line": span.line,
-                 "column": span.column, "called_from": self._call_chain()}
-        if isinstance(exc, shutdown.Interrupted | KeyboardInterrupt):
-            error["signal"] = getattr(exc, "signal_name", "SIGINT")
-        self._journal_quietly("abort", **error)
-        return error
+        signal = ({"signal": getattr(exc, "signal_name", "SIGINT")}
+                  if isinstance(exc, shutdown.Interrupted | KeyboardInterrupt) else {})
+        return self._error(message, span, self._call_chain(), **signal)
 
     def _call_chain(self) -> list[dict[str, Any]]:
         """The procedure calls under way, innermost first: where each call was made and the
@@ -363,7 +368,7 @@ class Interpreter:
         value: Value = ()
         try:
             self._block(procedure.body)
-            if value_used and _returns_a_value(procedure):
+            if value_used and node.func in self._giving_values:
                 raise RunError(f"procedure '{node.func}' ended without returning a value, "
                                "and this call uses one", node.span)
         except _Return as ret:
@@ -867,13 +872,6 @@ class Interpreter:
                             residual_px=m.residual_px, points_used=m.points_used,
                             points_found=m.points_found, polarity=m.polarity)
         return Record("edge", fields)
-
-
-@functools.cache
-def _returns_a_value(procedure: ast.Procedure) -> bool:
-    """Whether some `return` in the procedure gives a value (then every path must)."""
-    return any(isinstance(n, ast.Return) and n.value is not None
-               for s in procedure.body for n in descendants(s))
 
 
 def _refuse_mismatch(name: str, value: Value, span: ast.Span) -> None:

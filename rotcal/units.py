@@ -213,5 +213,9 @@ def suffix_mismatch(name: str, dim: Dimension) -> str | None:
     if unit is None or lookup_unit(unit).dimension == dim:
         return None
     shown = "µm" if unit == "um" else unit
-    what = "a plain number" if dim.is_dimensionless else f"in {display_unit(dim)}"
-    return f"'{name}' says {shown} but its value is {what}"
+    return f"'{name}' says {shown} but its value is {in_unit(dim)}"
+
+
+def in_unit(dim: Dimension) -> str:
+    """A quantity of `dim` in a message's words: "a plain number", "in mm"."""
+    return "a plain number" if dim.is_dimensionless else f"in {display_unit(dim)}"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sqlite3
 from pathlib import Path
 from typing import Any
 
@@ -52,3 +53,14 @@ def result_json(tmp: Path) -> dict[str, Any]:
 
 
 LIMITS = {a: AxisLimits(0.0, 500.0) for a in "XYZ"}
+
+
+def sqlite_file(path: Path, *statements: str) -> Path:
+    """An SQLite file changed behind rotcal's back, as another program (or a damaged disk)
+    would leave it."""
+    connection = sqlite3.connect(path)
+    for statement in statements:
+        connection.execute(statement)
+    connection.commit()
+    connection.close()
+    return path

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import sqlite3
 import tempfile
 import threading
 from collections.abc import Iterator
@@ -13,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from rotcal.store import SqliteStore, StoreError, default_store_path
-from tests.helpers import run_text
+from tests.helpers import run_text, sqlite_file
 
 NOBODY = 65534
 CAL = {"origin_mm": [204.8, 278.5, -10.3], "direction": [0.0, 0.0, 1.0],
@@ -109,15 +108,6 @@ def test_using_a_missing_calibration_aborts_clearly(tmp_path: Path) -> None:
 
 
 # -- issue 17: stores that are not what they seem --------------------------------------
-
-
-def sqlite_file(path: Path, *statements: str) -> Path:
-    connection = sqlite3.connect(path)
-    for statement in statements:
-        connection.execute(statement)
-    connection.commit()
-    connection.close()
-    return path
 
 
 def test_a_folder_in_the_stores_place_is_reported_as_a_folder(tmp_path: Path) -> None:

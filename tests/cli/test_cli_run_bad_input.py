@@ -5,13 +5,13 @@ or the store: a message naming the file and the key (or the path), a documented 
 from __future__ import annotations
 
 import json
-import sqlite3
 from pathlib import Path
 
 import pytest
 
 from rotcal.cli import main
 from rotcal.store import SqliteStore
+from tests.helpers import sqlite_file
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENE = ROOT / "programs" / "scenes" / "calibrate_axis.toml"
@@ -43,15 +43,6 @@ def refused(capsys: pytest.CaptureFixture[str], start: str) -> None:
     err = capsys.readouterr().err
     assert err.startswith(start), err
     assert "internal error" not in err and "Traceback" not in err, err
-
-
-def _tamper(store: Path, *statements: str) -> None:
-    """Change a store behind rotcal's back, as another program (or a damaged disk) would."""
-    connection = sqlite3.connect(store)
-    for statement in statements:
-        connection.execute(statement)
-    connection.commit()
-    connection.close()
 
 
 def scene(tmp_path: Path, replace: str, by: str) -> Path:
@@ -118,7 +109,7 @@ def aborted_with(tmp_path: Path, words: str) -> None:
 def test_a_store_with_the_wrong_schema_aborts_the_run_naming_the_store(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     store = tmp_path / "cal.sqlite"
-    _tamper(store, "CREATE TABLE calibrations (id INTEGER PRIMARY KEY, program TEXT, "
+    sqlite_file(store, "CREATE TABLE calibrations (id INTEGER PRIMARY KEY, program TEXT, "
                    "saved_at TEXT)",
             "INSERT INTO calibrations (program, saved_at) VALUES ('a', 'b')")
     assert run(tmp_path, "--store", str(store)) == 3
@@ -129,7 +120,7 @@ def test_a_store_row_that_is_not_a_json_object_aborts_the_run(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     store = tmp_path / "cal.sqlite"
     SqliteStore(store).save("calibrate_axis", "r", {"origin_mm": [1.0, 2.0, 3.0]}, {})
-    _tamper(store, "UPDATE calibrations SET calibration = '[1, 2, 3]'")
+    sqlite_file(store, "UPDATE calibrations SET calibration = '[1, 2, 3]'")
     assert run(tmp_path, "--store", str(store)) == 3
     aborted_with(tmp_path, "the calibration of calibration number 1 is not a JSON object")
 
