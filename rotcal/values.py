@@ -189,7 +189,9 @@ def _pow(a: Value, b: Value) -> Value:
 
 def _compare(a: Value, b: Value, op: str) -> bool:
     if op in ("==", "!=") and type(a) is type(b) and not isinstance(a, Quantity):
-        _same_units(a, b)
+        differ = _differ(a, b)  # vectors, lists and records compare in one unit
+        if differ is not None:
+            raise EvalError(f"cannot compare {differ}")
         return (a == b) == (op == "==")
     x, y = quantity(a, "a compared value"), quantity(b, "a compared value")
     add_dimension(x.dim, y.dim, "compare")
@@ -197,15 +199,6 @@ def _compare(a: Value, b: Value, op: str) -> bool:
         "==": x.value == y.value, "!=": x.value != y.value, "<": x.value < y.value,
         "<=": x.value <= y.value, ">": x.value > y.value, ">=": x.value >= y.value,
     }[op]
-
-
-def _same_units(a: Value, b: Value) -> None:
-    """Vectors, or lists item by item, compared for equality share their units."""
-    if isinstance(a, Vector | Quantity) and type(a) is type(b):
-        add_dimension(a.dim, b.dim, "compare")
-    elif isinstance(a, tuple) and isinstance(b, tuple):
-        for x, y in zip(a, b, strict=False):
-            _same_units(x, y)
 
 
 _BINARY: dict[str, Callable[[Value, Value], Value]] = {
