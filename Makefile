@@ -27,9 +27,12 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy
 
+# the derandomized `ci` profile, as CI runs it: the same examples on every machine;
+# `HYPOTHESIS_PROFILE=dev make test` explores more (and new) examples
+HYPOTHESIS_PROFILE ?= ci
 test: lint
 	bash .ci/install-system-packages.sh
-	$(BIN)/pytest -n auto --durations=15
+	HYPOTHESIS_PROFILE=$(HYPOTHESIS_PROFILE) $(BIN)/pytest -n auto --durations=15
 
 bench: $(STAMP)
 	$(BIN)/python -m bench.run

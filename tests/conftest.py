@@ -1,6 +1,8 @@
 """Hypothesis profiles: `ci` (derandomized, no deadline, bounded) and `dev` (larger).
 
-Select with HYPOTHESIS_PROFILE=ci|dev; the default is `dev` locally and `ci` when CI is set.
+Select with HYPOTHESIS_PROFILE=ci|dev; the default is `dev` for a bare `pytest` and `ci` when
+CI is set. `make test` selects `ci` unless told otherwise, so the README's command gives the
+same examples on every machine.
 """
 
 import os

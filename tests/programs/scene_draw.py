@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hypothesis import strategies as st
+
 from rotcal import uncertainty
 from rotcal.cli import main
 from rotcal.cli.common import load_and_check
@@ -116,6 +118,21 @@ def scene_toml(seed: int, origin_mm: Sequence[float], direction: Sequence[float]
     """A scene file: the seed, the true axis, a `[light]` section (or "") and objects."""
     return (f"seed = {seed}\n[axis]\norigin = {[float(v) for v in origin_mm]}\n"
             f"direction = {[float(v) for v in direction]}\n{light}{objects}")
+
+
+INSET = 0.005
+"""Hypothesis draws the very ends of a range, where a true origin exactly 2 mm from the
+guess meets the programs' own `± 2 mm` check and a nanometre of measurement fails it: its
+draws keep this share of each range's width inside each end."""
+
+
+def hypothesis_uniform(draw: st.DrawFn) -> Uniform:
+    """A `uniform(lo, hi)` for the scene drawers, drawing with hypothesis, ends inset."""
+    def uniform(lo: float, hi: float) -> float:
+        inset = INSET * (hi - lo)
+        return draw(st.floats(lo + inset, hi - inset, allow_nan=False))
+
+    return uniform
 
 
 def draw_block_scene(uniform: Uniform, seed: int, max_tilt_deg: float = 0.0) -> BlockScene:

@@ -22,6 +22,7 @@ from tests.programs.scene_draw import (
     Run,
     calibrate,
     draw_block_scene,
+    hypothesis_uniform,
 )
 
 DECIMATION = 4
@@ -38,11 +39,8 @@ EXAMPLES = 4
 
 @st.composite
 def block_scenes(draw: st.DrawFn, max_tilt_deg: float = 0.0) -> BlockScene:
-    def uniform(lo: float, hi: float) -> float:
-        return draw(st.floats(lo, hi, allow_nan=False))
-
     seed = draw(st.integers(0, 2**31 - 1))
-    return draw_block_scene(uniform, seed, max_tilt_deg)
+    return draw_block_scene(hypothesis_uniform(draw), seed, max_tilt_deg)
 
 
 def _calibrated(scene: BlockScene, work: Path) -> Run:

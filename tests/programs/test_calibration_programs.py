@@ -22,6 +22,7 @@ from tests.programs.scene_draw import (
     ORIGIN_SPREAD_MM,
     PIN_PLACE_MM,
     draw_direction,
+    hypothesis_uniform,
     pin_toml,
     scene_toml,
 )
@@ -125,9 +126,7 @@ def tilted_pin_scenes(draw: st.DrawFn) -> str:
     """A scene of the multi-angle program's pin: the true origin within ±2 mm of `guess`,
     the axis tilted by up to 0.05° in any azimuth, the pin within ±0.5 mm of where the
     program expects it, and a seed (scales, repeatability, pixel size, roll, noise)."""
-    def uniform(lo: float, hi: float) -> float:
-        return draw(st.floats(lo, hi))
-
+    uniform = hypothesis_uniform(draw)
     origin = [g + uniform(-ORIGIN_SPREAD_MM, ORIGIN_SPREAD_MM) for g in GUESS_MM]
     direction = draw_direction(uniform, 0.05)
     place = (PIN_PLACE_MM[0] + uniform(-0.5, 0.5), PIN_PLACE_MM[1] + uniform(-0.5, 0.5))
