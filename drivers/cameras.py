@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from rotcal.machine import BIT_DEPTHS, Frame, MachineError
+from rotcal.machine import BIT_DEPTHS, Frame, MachineError, Window, cut_to, window_of_sensor
 from rotcal.pngbits import PngError, read_significant_bits
 
 Pixels = npt.NDArray[np.integer[Any]]
@@ -65,6 +65,18 @@ class ImageOrientation:
     def shape(self, raw_shape: tuple[int, int]) -> tuple[int, int]:
         rows, columns = raw_shape
         return (columns, rows) if self.transposed else (rows, columns)
+
+    def raw_window(self, window: Window) -> Window:
+        """The window of the raw image that `apply` turns into `window` of the frame (a
+        camera reads its raw sensor's window; the frame's is that one turned and flipped)."""
+        rows, columns = window.sensor
+        u_axis, v_axis = ((self.v_axis, self.u_axis) if self.transposed
+                          else (self.u_axis, self.v_axis))
+        u0 = columns - window.u1 if u_axis == "+Y" else window.u0
+        v0 = rows - window.v1 if v_axis == "+Z" else window.v0
+        if self.transposed:  # the raw image's rows are the frame's columns
+            return Window(v0, u0, window.height, window.width, (columns, rows))
+        return Window(u0, v0, window.width, window.height, (rows, columns))
 
 
 def to_grey(image: npt.NDArray[Any], source: str) -> tuple[Pixels, int]:
@@ -172,7 +184,9 @@ class OpenCVCamera(_ConfiguredCamera):
         )
         self._shape = self.orientation.shape(raw)
 
-    def capture(self) -> Frame:
+    def capture(self, window: Window | None = None) -> Frame:
+        """A frame; a window is cut out of the whole frame (OpenCV reads no window)."""
+        window_of_sensor(window, self._shape, self.device)
         try:
             ok, image = self._capture.read()
         except cv2.error as exc:
@@ -183,7 +197,8 @@ class OpenCVCamera(_ConfiguredCamera):
                 hint="check the cable or stream; a video file has ended",
             )
         pixels, depth = to_grey(image, self.device)
-        return Frame(pixels=self.orientation.apply(pixels), bit_depth=self.bit_depth or depth)
+        frame = Frame(pixels=self.orientation.apply(pixels), bit_depth=self.bit_depth or depth)
+        return cut_to(frame, window, self.device)
 
     def close(self) -> None:
         self._capture.release()
@@ -249,7 +264,9 @@ class ReplayCamera(_ConfiguredCamera):
         first, _ = self._read(self.images[0])
         self._shape = self.orientation.shape((first.shape[0], first.shape[1]))
 
-    def capture(self) -> Frame:
+    def capture(self, window: Window | None = None) -> Frame:
+        """The next recorded image; a window is cut out of it (each image is a whole one)."""
+        window_of_sensor(window, self._shape, self.device)
         if self._next == len(self.images):
             if not self.loop:
                 raise MachineError(
@@ -266,7 +283,7 @@ class ReplayCamera(_ConfiguredCamera):
                 self.device, f"{path.name} is {pixels.shape[1]}x{pixels.shape[0]} px, "
                 f"the first image {self._shape[1]}x{self._shape[0]} px",
             )
-        return Frame(pixels=pixels, bit_depth=depth)
+        return cut_to(Frame(pixels=pixels, bit_depth=depth), window, self.device)
 
     def _read(self, path: Path) -> tuple[Pixels, int]:
         """The image's grey pixels and bit depth: what its PNG sBIT chunk states (a

@@ -12,7 +12,9 @@ Three separable pieces:
   configures it when made (so every configuration error comes before anything moves), and
   for each capture starts acquisition, takes the first frame within `frame_timeout_s` and
   stops again: a frame is always exposed after `capture()` was called, never a buffer left
-  over from before a move.
+  over from before a move. A window becomes the device's OffsetX, OffsetY, Width and Height
+  (written with acquisition stopped, as GenICam requires; in its steps, the window cut out
+  of what it reads: `device_span`).
 
 Values: the pixel format and the region of interest must be taken exactly (an error
 otherwise, with what the device offers); exposure and gain within the device's range are
@@ -34,7 +36,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rotcal.drivers.cameras import ImageOrientation
-from rotcal.machine import Frame, MachineError
+from rotcal.machine import Frame, MachineError, Window, window_of_sensor
 
 Pixels = npt.NDArray[np.integer[Any]]
 T = TypeVar("T")
@@ -246,13 +248,44 @@ def _offered(node_map: object, feature: str) -> tuple[str, ...] | None:
 
 
 def _set_roi(node_map: object, roi: tuple[int, int, int, int], device: str) -> None:
+    """OffsetX, OffsetY, Width, Height: the offsets to their minimum first, so that the
+    width and height can reach theirs. A device without offset features reads from its
+    first column and row, and they are left alone (the configuration's roi needs them:
+    `missing_features`)."""
     offset_x, offset_y, width, height = roi
-    for feature in ("OffsetX", "OffsetY"):
-        node = _node(node_map, feature)
-        _write(node_map, feature, int(getattr(node, "min", 0)), device)
-    for feature, value in (("Width", width), ("Height", height),
-                           ("OffsetX", offset_x), ("OffsetY", offset_y)):
+    offsets = [(f, v) for f, v in (("OffsetX", offset_x), ("OffsetY", offset_y))
+               if _node(node_map, f) is not None]
+    for feature, _ in offsets:
+        _write(node_map, feature, int(getattr(_node(node_map, feature), "min", 0)), device)
+    for feature, value in (("Width", width), ("Height", height), *offsets):
         _set_integer(node_map, feature, value, device)
+
+
+def _steps(node_map: object, feature: str) -> tuple[int, int]:
+    """(lowest value, step) an integer feature takes: its node's min and inc (0 and 1
+    where the node does not say)."""
+    node = _node(node_map, feature)
+    return int(getattr(node, "min", 0)), max(1, int(getattr(node, "inc", 1)))
+
+
+def device_span(start: int, stop: int, frame: tuple[int, int],
+                offset: tuple[int, int] | None, size: tuple[int, int]) -> tuple[int, int]:
+    """(offset, size) on the device of the smallest span its steps allow that holds
+    [start, stop) (device pixels), within the configured frame's span `frame` = (first,
+    end). `offset`, `size`: the (lowest value, step) of the offset and size features (no
+    offset feature: the span starts at the frame's first pixel). Where no such span fits
+    in the frame, the frame's own: it was configured, so the device takes it."""
+    first, end = frame
+    if offset is None:
+        begin = first
+    else:
+        lowest, step = offset
+        begin = max(lowest + (start - lowest) // step * step, first)
+    lowest, step = size
+    length = max(lowest + -(-(stop - begin - lowest) // step) * step, lowest)
+    if begin + length > end:
+        return first, end - first
+    return begin, length
 
 
 def _set_integer(node_map: object, feature: str, value: int, device: str) -> None:
@@ -501,6 +534,11 @@ class GenICamCamera:
             raise
         self.bit_depth = bit_depth(self.features.pixel_format)
         self._shape = self.orientation.shape((self.features.height, self.features.width))
+        # (offset x, offset y, width, height) in the device's pixels: the configured frame,
+        # and what the device is set to read now (None: unknown, after a failed write)
+        self._frame_roi = (self.features.offset_x or 0, self.features.offset_y or 0,
+                           self.features.width, self.features.height)
+        self._device_roi: tuple[int, int, int, int] | None = self._frame_roi
 
     def _open(self, entry: DeviceEntry) -> Any:
         try:
@@ -518,27 +556,62 @@ class GenICamCamera:
     def pixel_size_mm(self) -> float:
         return self.settings.pixel_size_mm
 
-    def capture(self) -> Frame:
+    def capture(self, window: Window | None = None) -> Frame:
+        """A frame of the configured frame, or of `window` of it: the device reads the
+        window (its raw pixels, turned as the frame is), or the least its steps allow about
+        it, and the window is cut out of that."""
+        raw = self.orientation.raw_window(window_of_sensor(window, self._shape, self.device))
+        roi = self._roi_about(raw)
+        self._read_roi(roi)
         width, height, pixel_format, data = self._grab()
-        if (height, width) != (self.features.height, self.features.width) or (
-                pixel_format != self.features.pixel_format):
+        if (width, height) != roi[2:] or pixel_format != self.features.pixel_format:
             raise MachineError(
                 self.device, f"delivered a {width} x {height} px {pixel_format} frame, "
-                f"configured {self.features.width} x {self.features.height} px "
-                f"{self.features.pixel_format}",
+                f"set to {roi[2]} x {roi[3]} px {self.features.pixel_format}",
                 hint="was the camera changed by another program during the run?",
             )
         pixels, depth = grey_pixels(data, width, height, pixel_format,
                                     self.settings.colour_rule, self.device)
-        return Frame(pixels=self.orientation.apply(pixels), bit_depth=depth)
+        u0, v0 = self._frame_roi[0] + raw.u0 - roi[0], self._frame_roi[1] + raw.v0 - roi[1]
+        pixels = pixels[v0:v0 + raw.height, u0:u0 + raw.width]
+        return Frame(pixels=self.orientation.apply(pixels), bit_depth=depth, window=window)
 
-    def _grab(self) -> tuple[int, int, str, npt.NDArray[Any]]:
-        """Start, fetch the first frame within the bound, stop: (width, height, format, data)."""
+    def _roi_about(self, raw: Window) -> tuple[int, int, int, int]:
+        """The device's (offset x, offset y, width, height) to read the raw window `raw`
+        of the configured frame: the least its features' steps allow about it."""
+        node_map = self._open_acquirer().remote_device.node_map
+        fx, fy, fw, fh = self._frame_roi
+        spans = [device_span(start, stop, (first, first + size),
+                             _steps(node_map, offset) if _node(node_map, offset) is not None
+                             else None,
+                             _steps(node_map, extent))
+                 for start, stop, first, size, offset, extent in (
+                     (fx + raw.u0, fx + raw.u1, fx, fw, "OffsetX", "Width"),
+                     (fy + raw.v0, fy + raw.v1, fy, fh, "OffsetY", "Height"))]
+        (x, width), (y, height) = spans
+        return x, y, width, height
+
+    def _read_roi(self, roi: tuple[int, int, int, int]) -> None:
+        """Set the device to read `roi`, if it does not already. GenICam locks these
+        features while a stream runs (TLParamsLocked); acquisition runs only inside
+        `_grab`, so they are always written with it stopped."""
+        if roi != self._device_roi:
+            self._device_roi = None  # unknown until every feature is written
+            _set_roi(self._open_acquirer().remote_device.node_map, roi, self.device)
+            self._device_roi = roi
+
+    def _open_acquirer(self) -> Any:
+        """The device's image acquirer; MachineError when it is no longer open."""
         acquirer = self._acquirer
         if acquirer is None or not acquirer.is_valid():
             raise MachineError(self.device, "is no longer open: its producer was reset, the "
                                "device was disconnected, or the camera was closed",
                                hint="check the cable and power, then run again")
+        return acquirer
+
+    def _grab(self) -> tuple[int, int, str, npt.NDArray[Any]]:
+        """Start, fetch the first frame within the bound, stop: (width, height, format, data)."""
+        acquirer = self._open_acquirer()
         timeout_s = self.settings.frame_timeout_s
         try:
             acquirer.start()

@@ -13,7 +13,15 @@ from dataclasses import replace
 
 from rotcal.drivers.config import CameraSection
 from rotcal.drivers.modbus_table import AngleLimits, check_target
-from rotcal.machine import AxisLimits, Camera, Frame, LinearAxes, MachineError, RotaryTable
+from rotcal.machine import (
+    AxisLimits,
+    Camera,
+    Frame,
+    LinearAxes,
+    MachineError,
+    RotaryTable,
+    Window,
+)
 
 
 class LimitedTable:
@@ -194,7 +202,8 @@ class StampedCamera:
     def pixel_size_mm(self) -> float:
         return self.camera.pixel_size_mm
 
-    def capture(self) -> Frame:
+    def capture(self, window: Window | None = None) -> Frame:
         readings_mm = {name: self._axes.read(name) for name in self._axes.names}
         table_deg = self._table.read_angle()
-        return replace(self.camera.capture(), readings_mm=readings_mm, table_deg=table_deg)
+        return replace(self.camera.capture(window), readings_mm=readings_mm,
+                       table_deg=table_deg)

@@ -263,7 +263,9 @@ class Unlock(Stmt):
 
 
 class Capture(Stmt):
-    pass
+    """`capture [in REGION]`: a frame, saved; with a region, of that window of the sensor."""
+
+    region: Expr | None = None
 
 
 class ExprStmt(Stmt):

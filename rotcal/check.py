@@ -28,6 +28,7 @@ from rotcal.evaluate import Evaluator
 from rotcal.loader import ProgramUnit
 from rotcal.machine import AxisLimits
 from rotcal.primitives import registry as primitives
+from rotcal.primitives.base import check_region
 from rotcal.syntax import parse_expression
 from rotcal.units import (
     ANGLE,
@@ -700,6 +701,10 @@ def _check_lock(c: _Checker, s: ast.Lock | ast.Unlock, env: Env) -> None:
         env.locks[axis] = (isinstance(s, ast.Lock), s.span)
 
 
+def _check_capture(c: _Checker, s: ast.Capture, env: Env) -> None:
+    check_region(_TypeScope(c, env), s.region)
+
+
 def _check_expr_stmt(c: _Checker, s: ast.ExprStmt, env: Env) -> None:
     c.type_of(s.value, env)
     if isinstance(s.value, ast.Call) and s.value.func in BUILTINS:
@@ -933,7 +938,7 @@ _STATEMENT_CHECKS: dict[type[Any], StatementCheck] = {
     ast.ProgramHeader: _ignore,
     ast.Param: _ignore,
     ast.Procedure: _ignore,
-    ast.Capture: _ignore,
+    ast.Capture: _check_capture,
     ast.Include: _check_include,
     ast.Return: _check_return,
     ast.Assign: _check_assign,

@@ -20,8 +20,9 @@ from rotcal import ast, shutdown, uncertainty
 from rotcal.check import CheckedProgram
 from rotcal.diagnostics import LocatedError
 from rotcal.evaluate import Evaluator
-from rotcal.machine import Frame, LensData, Machine, MachineError, lens_data
+from rotcal.machine import Frame, LensData, Machine, MachineError, Window, lens_data
 from rotcal.primitives import registry as primitives
+from rotcal.primitives.base import region_value, window_of
 from rotcal.record import (
     GUARDED_ACCEPTANCE,
     SIMPLE_ACCEPTANCE,
@@ -445,17 +446,22 @@ class Interpreter:
             self.locked.pop(axis, None)
         self._log("unlock", s.span, axes=list(s.axes))
 
-    def grab(self, span: ast.Span, save: bool) -> Frame:
-        frame = self.machine.camera.capture()
+    def grab(self, span: ast.Span, save: bool, window: Window | None = None) -> Frame:
+        frame = self.machine.camera.capture(window)
         self.last_frame = frame
         image = self.record.save_image(frame.pixels, frame.bit_depth) if save else None
         self.last_image = image
         self._log("capture", span, image=image, bit_depth=frame.bit_depth,
-                  readings_mm=dict(frame.readings_mm), table_deg=frame.table_deg)
+                  readings_mm=dict(frame.readings_mm), table_deg=frame.table_deg,
+                  window=frame.sensor_window.record())
         return frame
 
     def _capture(self, s: ast.Capture) -> None:
-        self.grab(s.span, save=True)
+        window = None
+        if s.region is not None:  # the window of the sensor the region is
+            window = window_of(region_value(self.primitives, s.region),
+                               self.machine.camera.shape, s.region.span)
+        self.grab(s.span, save=True, window=window)
 
     def _repeat(self, s: ast.Repeat) -> None:
         count = whole_number(self.evaluate(s.count), "the repeat count")
@@ -812,8 +818,12 @@ class _Run:
     def move(self, axis: str, position_mm: float, span: ast.Span) -> None:
         self._run.move_axes({axis: position_mm}, span)
 
-    def grab(self, span: ast.Span, save: bool) -> Frame:
-        return self._run.grab(span, save)
+    @property
+    def sensor(self) -> tuple[int, int]:
+        return self._run.machine.camera.shape
+
+    def grab(self, span: ast.Span, save: bool, window: Window | None = None) -> Frame:
+        return self._run.grab(span, save, window)
 
     @property
     def last_frame(self) -> Frame | None:

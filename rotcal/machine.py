@@ -10,7 +10,7 @@ deg for table angles, seconds for time, pixels for images.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -96,29 +96,146 @@ class RotaryTable(Protocol):
 
 
 @dataclass(frozen=True)
+class Window:
+    """The part of a camera's sensor a frame is read out of: columns u0 ≤ u < u0 + width and
+    rows v0 ≤ v < v0 + height, in the full sensor's pixels (conventions.md: the top-left
+    pixel's centre is (0, 0)), of a sensor of `sensor` = (rows, columns), `Camera.shape`.
+
+    Industrial cameras read a window faster than the whole sensor (GenICam's OffsetX,
+    OffsetY, Width, Height). Every result measured on a window's frame is given in the full
+    sensor's pixels: `to_sensor` maps a frame's pixel there, `centre_px` is the sensor's
+    centre (where offsets are measured from) in the frame's own pixels.
+    """
+
+    u0: int
+    v0: int
+    width: int
+    height: int
+    sensor: tuple[int, int]
+
+    def __post_init__(self) -> None:
+        values = (self.u0, self.v0, self.width, self.height, *self.sensor)
+        if len(self.sensor) != 2 or not all(
+                isinstance(v, int) and not isinstance(v, bool) for v in values):
+            raise ValueError(f"a window is whole pixels: u0 {self.u0}, v0 {self.v0}, width "
+                             f"{self.width}, height {self.height} of a sensor {self.sensor}")
+        rows, columns = self.sensor
+        if not (self.u0 >= 0 and self.v0 >= 0 and self.width >= 1 and self.height >= 1
+                and self.u1 <= columns and self.v1 <= rows):
+            raise ValueError(
+                f"the window u {self.u0}..{self.u1}, v {self.v0}..{self.v1} px is empty or "
+                f"reaches outside the {columns} x {rows} px sensor")
+
+    @classmethod
+    def full(cls, sensor: tuple[int, int]) -> Window:
+        """The whole sensor."""
+        return cls(0, 0, sensor[1], sensor[0], sensor)
+
+    @property
+    def u1(self) -> int:
+        """One past the last column."""
+        return self.u0 + self.width
+
+    @property
+    def v1(self) -> int:
+        """One past the last row."""
+        return self.v0 + self.height
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, columns) of the window's frame."""
+        return (self.height, self.width)
+
+    @property
+    def is_full(self) -> bool:
+        return self.shape == self.sensor
+
+    @property
+    def centre_px(self) -> tuple[float, float]:
+        """The sensor's centre ((W − 1)/2, (H − 1)/2) in the window's own pixels (u, v)."""
+        rows, columns = self.sensor
+        return ((columns - 1) / 2.0 - self.u0, (rows - 1) / 2.0 - self.v0)
+
+    def aligned(self, step: int) -> Window:
+        """The smallest window holding this one whose edges lie on multiples of `step` px
+        (or on the sensor's own edges): a sensor reads windows in such steps."""
+        rows, columns = self.sensor
+        u0, v0 = self.u0 // step * step, self.v0 // step * step
+        u1, v1 = min(-(-self.u1 // step) * step, columns), min(-(-self.v1 // step) * step, rows)
+        return Window(u0, v0, u1 - u0, v1 - v0, self.sensor)
+
+    def to_sensor(self, u: float, v: float) -> tuple[float, float]:
+        """A pixel of the window's frame in the full sensor's pixels."""
+        return (u + self.u0, v + self.v0)
+
+    def record(self) -> dict[str, Any]:
+        """For the run record: the window in full-sensor px, and the sensor's size
+        [columns, rows] (docs/report.md, "Windows")."""
+        return {"u0": self.u0, "v0": self.v0, "width": self.width, "height": self.height,
+                "sensor": [self.sensor[1], self.sensor[0]]}
+
+
+@dataclass(frozen=True)
 class Frame:
     """One captured image and what the machine read when it was taken.
 
     `bit_depth` is what the camera gave (its pixel format's significant bits, one of
     BIT_DEPTHS), not the container's: a Mono12 frame is 12 in uint16 pixels. It sets the
     frame's full scale, and the run record keeps it with the frame and its saved image.
+    `window` is the part of the sensor the frame is (None: the whole sensor), its pixels
+    exactly the whole frame's there (`sensor_window` gives it either way).
     """
 
     pixels: npt.NDArray[np.integer[Any]]  # (rows, columns) greyscale
     bit_depth: int  # significant bits: 8, 10, 12 or 16
     readings_mm: Mapping[str, float] = field(default_factory=dict)
     table_deg: float = 0.0
+    window: Window | None = None
 
     def __post_init__(self) -> None:
         container = 8 * self.pixels.dtype.itemsize
         if self.bit_depth not in BIT_DEPTHS or self.bit_depth > container:
             raise ValueError(f"a frame of {self.pixels.dtype} pixels cannot have "
                              f"{self.bit_depth} significant bits ({BIT_DEPTHS} allowed)")
+        if self.window is not None and self.pixels.shape != self.window.shape:
+            raise ValueError(f"a frame of {self.pixels.shape[1]} x {self.pixels.shape[0]} px "
+                             f"cannot be the window of {self.window.width} x "
+                             f"{self.window.height} px")
 
     @property
     def full_scale(self) -> int:
         """The grey level of a saturated pixel: 2^bit_depth − 1 (4095 for Mono12)."""
         return int(2**self.bit_depth - 1)
+
+    @property
+    def sensor_window(self) -> Window:
+        """The window this frame is: `window`, or the whole sensor when it is None."""
+        if self.window is not None:
+            return self.window
+        rows, columns = self.pixels.shape[:2]
+        return Window.full((int(rows), int(columns)))
+
+
+def window_of_sensor(window: Window | None, shape: tuple[int, int], device: str) -> Window:
+    """The window a capture reads (the whole sensor for None); MachineError when it is a
+    window of another sensor than this camera's `shape` (rows, columns)."""
+    if window is None:
+        return Window.full(shape)
+    if window.sensor != shape:
+        raise MachineError(device, f"cannot read a window of a {window.sensor[1]} x "
+                           f"{window.sensor[0]} px sensor: its own is {shape[1]} x {shape[0]} px")
+    return window
+
+
+def cut_to(frame: Frame, window: Window | None, device: str) -> Frame:
+    """A whole-sensor frame cut to `window` (None: as it is), for a camera that can only
+    read its whole sensor: the frame is the window's all the same. MachineError, naming
+    `device`, for a window of another sensor than the frame's."""
+    if window is None:
+        return frame
+    window_of_sensor(window, frame.pixels.shape[:2], device)
+    pixels = np.ascontiguousarray(frame.pixels[window.v0:window.v1, window.u0:window.u1])
+    return replace(frame, pixels=pixels, window=window)
 
 
 @runtime_checkable
@@ -135,7 +252,11 @@ class Camera(Protocol):
         """Nominal object-side pixel size k, mm/px (1.15e-3 for the paper's optics)."""
         ...
 
-    def capture(self) -> Frame: ...
+    def capture(self, window: Window | None = None) -> Frame:
+        """A frame of the whole sensor, or of `window` only (a window of this camera's
+        `shape`; its pixels are the whole frame's there, and the frame says which window it
+        is). MachineError for a window of another sensor, or one the device cannot read."""
+        ...
 
 
 @runtime_checkable

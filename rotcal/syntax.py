@@ -519,7 +519,8 @@ class _ToAst(Transformer[Token, Any]):
 
     # --- vision
     def capture(self, children: list[Any]) -> ast.Stmt:
-        return _new(ast.Capture, span=_split(children)[0])
+        span, c = _split(children)
+        return _new(ast.Capture, region=c[0], span=span)
 
     def action_stmt(self, children: list[Any]) -> ast.Stmt:
         span, c = _split(children)

@@ -214,7 +214,8 @@ _STMT_HANDLERS: dict[type[Any], Callable[[Any, int], list[str]]] = {
     ast.Home: lambda s, d: _line(d, "home"),
     ast.Lock: lambda s, d: _line(d, f"lock {', '.join(s.axes)}"),
     ast.Unlock: lambda s, d: _line(d, f"unlock {', '.join(s.axes)}"),
-    ast.Capture: lambda s, d: _line(d, "capture"),
+    ast.Capture: lambda s, d: _line(d, "capture" if s.region is None else
+                                    f"capture in {_expr(s.region)}"),
     ast.ExprStmt: lambda s, d: _line(d, _value(s.value)),
     ast.Repeat: lambda s, d: _body(
         f"repeat {_expr(s.count)}" + ("" if s.var is None else f" as {s.var}"), s.body, d),

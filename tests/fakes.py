@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from rotcal.machine import AxisLimits, Frame, MachineError
+from rotcal.machine import AxisLimits, Frame, MachineError, Window, cut_to
 from rotcal.vision.types import (
     EdgeMeasurement,
     FocusResult,
@@ -135,13 +135,16 @@ class FakeMachine:
         return self.angle_deg
 
     # --- protocol: Camera
-    def capture(self) -> Frame:
-        self._call("capture")
+    def capture(self, window: Window | None = None) -> Frame:
+        """The whole frame, or `window` cut out of it (the call records the window)."""
+        self._call("capture", *(() if window is None else (window.record(),)))
         if self.frame_pixels is not None:
-            return Frame(self.frame_pixels, self.frame_bits, dict(self.positions),
-                         self.angle_deg)
-        pixels = np.full(self.shape, int(self.positions["Y"] * 10) % 256, dtype=np.uint8)
-        return Frame(pixels, 8, dict(self.positions), self.angle_deg)
+            frame = Frame(self.frame_pixels, self.frame_bits, dict(self.positions),
+                          self.angle_deg)
+        else:
+            pixels = np.full(self.shape, int(self.positions["Y"] * 10) % 256, dtype=np.uint8)
+            frame = Frame(pixels, 8, dict(self.positions), self.angle_deg)
+        return cut_to(frame, window, "fake camera")
 
 
 @dataclass
@@ -155,15 +158,22 @@ class FakeVision:
     edge_offset_px: float = 3.25
     machine: FakeMachine | None = None
     focus_captures: list[int] = field(default_factory=list)  # max_captures of each focus
+    focus_regions: list[Region | None] = field(default_factory=list)  # and its region
     shadow_fraction: float = 0.25
     shadow_u_px: float = -12.5
     shadow_asked: list[tuple[Region | None, float | None]] = field(default_factory=list)
     holes_asked: list[tuple[HolePolarity | None, Region | None, float | None,
                             tuple[float, float] | None]] = field(default_factory=list)
+    edges_asked: list[Region | None] = field(default_factory=list)  # each edge's region
+    # the centre each edge, shadow and hole was measured from (None: the image's)
+    centres: list[tuple[float, float] | None] = field(default_factory=list)
 
     def measure_edge(self, image: npt.NDArray[Any], orientation: Orientation, *,
                      region: Region | None = None, polarity: Polarity | None = None,
-                     full_scale_level: float | None = None) -> EdgeMeasurement:
+                     full_scale_level: float | None = None,
+                     centre: tuple[float, float] | None = None) -> EdgeMeasurement:
+        self.edges_asked.append(region)
+        self.centres.append(centre)
         y = self.machine.positions["Y"] if self.machine else 0.0
         low, high = self.edge_band_mm
         if not low <= y <= high:
@@ -172,20 +182,24 @@ class FakeVision:
                                polarity or "rising", 0.02, 100, 100)
 
     def measure_shadow(self, image: npt.NDArray[Any], *, region: Region | None = None,
-                       full_scale_level: float | None = None) -> ShadowMeasurement:
+                       full_scale_level: float | None = None,
+                       centre: tuple[float, float] | None = None) -> ShadowMeasurement:
         self.shadow_asked.append((region, full_scale_level))
+        self.centres.append(centre)
         return ShadowMeasurement(self.shadow_fraction, self.shadow_u_px, 0.0,
                                  round(self.shadow_fraction * image.size))
 
     def find_hole(self, image: npt.NDArray[Any], *, start: tuple[float, float] | None = None,
                   polarity: HolePolarity | None = None,
                   region: Region | None = None, expected_diameter_px: float | None = None,
-                  full_scale_level: float | None = None) -> Hole:
-        """A rim 2.5 px right of and 1.5 px below the image centre, 600 px across, seen
-        inclined by 30° (its minor axis 600·cos 30° px)."""
+                  full_scale_level: float | None = None,
+                  centre: tuple[float, float] | None = None) -> Hole:
+        """A rim 2.5 px right of and 1.5 px below the image centre (or `centre`), 600 px
+        across, seen inclined by 30° (its minor axis 600·cos 30° px)."""
         self.holes_asked.append((polarity, region, expected_diameter_px, start))
+        self.centres.append(centre)
         rows, columns = image.shape
-        u0, v0 = (columns - 1) / 2, (rows - 1) / 2
+        u0, v0 = ((columns - 1) / 2, (rows - 1) / 2) if centre is None else centre
         return Hole("ellipse", polarity or "dark", u0 + 2.5, v0 + 1.5, 2.5, 1.5, 600.0,
                     600.0, 600.0 * math.cos(math.radians(30.0)), 10.0, 30.0, 0.4, 1.2, 0.05,
                     0.08, 360, 350, 340)
@@ -196,6 +210,7 @@ class FakeVision:
                   in_focus_blur_px: float | None = None,
                   max_captures: int = 15) -> FocusResult:
         self.focus_captures.append(max_captures)
+        self.focus_regions.append(region)
         best = min(max(self.focus_at_mm, lower_mm), upper_mm)
         samples = []
         for position in (lower_mm, best, upper_mm):

@@ -90,7 +90,7 @@ simple_statements = st.one_of(
     st.builds(lambda m, v: ast.Rotate(mode=m, value=v), st.sampled_from(["to", "by"]),
               expressions),
     st.just(ast.Home()),
-    st.just(ast.Capture()),
+    st.builds(lambda r: ast.Capture(region=r), st.none() | expressions),
     st.builds(lambda a: ast.Lock(axes=tuple(a)), st.lists(axes, min_size=1, max_size=3)),
     st.builds(lambda a: ast.Unlock(axes=tuple(a)), st.lists(axes, min_size=1, max_size=3)),
     st.builds(lambda v: ast.ExprStmt(value=v), st.one_of(focus, seek, st.builds(
@@ -150,3 +150,18 @@ top_level = st.one_of(
 )
 programs = st.builds(lambda ss: ast.Program(statements=tuple(ss)),
                      st.lists(top_level, max_size=6))
+
+
+@st.composite
+def windows_in(draw: st.DrawFn, rows: int, columns: int) -> tuple[int, int, int, int]:
+    """A window inside a sensor of `rows` × `columns` px: (u0, v0, width, height)."""
+    u0, v0 = draw(st.integers(0, columns - 1)), draw(st.integers(0, rows - 1))
+    return u0, v0, draw(st.integers(1, columns - u0)), draw(st.integers(1, rows - v0))
+
+
+@st.composite
+def sensor_windows(draw: st.DrawFn, max_side: int = 64
+                   ) -> tuple[tuple[int, int], tuple[int, int, int, int]]:
+    """A sensor (rows, columns) and a window inside it, (u0, v0, width, height) px."""
+    rows, columns = draw(st.integers(1, max_side)), draw(st.integers(1, max_side))
+    return (rows, columns), draw(windows_in(rows, columns))

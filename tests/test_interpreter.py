@@ -873,3 +873,46 @@ def test_one_unit_per_list_name_and_comparison_at_run_time(tmp_path: Path, line:
                           store=store)
     assert outcome.exit_code == 3 and outcome.error is not None
     assert message in outcome.error["message"]
+
+
+# -- capture in REGION (issue 20): the camera reads that window, the record says so ----------
+
+
+@given(st.integers(0, 63), st.integers(0, 47), st.integers(1, 64), st.integers(1, 48))
+@settings(max_examples=10)
+def test_a_capture_in_a_region_saves_that_window_and_journals_it(
+        u0: int, v0: int, width: int, height: int) -> None:
+    width, height = min(width, 64 - u0), min(height, 48 - v0)
+    pixels = np.arange(48 * 64, dtype=np.uint16).reshape(48, 64)
+    machine = FakeMachine(frame_pixels=pixels, frame_bits=12)
+    with tempfile.TemporaryDirectory() as tmp:
+        outcome, _ = run_text(Path(tmp), f"capture in region({u0} px, {v0} px, "
+                              f"{u0 + width} px, {v0 + height} px)\ncapture\n", machine)
+        assert outcome.status == "completed", outcome.error
+        first, second = (e for e in journal(Path(tmp)) if e["event"] == "capture")
+        assert first["window"] == {"u0": u0, "v0": v0, "width": width, "height": height,
+                                   "sensor": [64, 48]}
+        assert second["window"] == {"u0": 0, "v0": 0, "width": 64, "height": 48,
+                                    "sensor": [64, 48]}
+        saved = read_grey(Path(tmp) / "run" / first["image"])
+        assert np.array_equal(saved, pixels[v0:v0 + height, u0:u0 + width])
+
+
+def test_a_capture_region_outside_the_sensor_aborts_at_the_region(tmp_path: Path) -> None:
+    outcome, machine = run_text(tmp_path, "capture in region(60 px, 0 px, 70 px, 8 px)\n")
+    assert outcome.exit_code == 3 and outcome.error is not None
+    assert outcome.error["message"] == ("the region u 60..70, v 0..8 px reaches outside the "
+                                        "64 x 48 px sensor")
+    assert (outcome.error["line"], outcome.error["column"]) == (1, 12)
+    assert not [c for c in machine.calls if c[0] == "capture"]
+
+
+def test_a_capture_region_that_is_not_a_region_is_refused_through_a_procedure(
+        tmp_path: Path) -> None:
+    """The checker follows the value into the procedure: nothing runs."""
+    path = write(tmp_path, "procedure shot(r)\n    capture in r\nend\nshot(3)\n")
+    loaded = load_program(path, path.name)
+    assert loaded.unit is not None
+    messages = [d.message for d in check(loaded.unit).errors]
+    assert messages == ["'in' takes a region(u0, v0, u1, v1), not a number (in shot, called "
+                        "from prog.mprog:4:1)"]

@@ -47,7 +47,7 @@ def test_a_program_anywhere_includes_the_library_by_its_name(tmp_path: Path) -> 
     """From a folder with no lib/ of its own: the library file is read, named
     rotcal:lib/..., and its procedures are there for the checker."""
     path = write(tmp_path / "elsewhere", 'program "p"\ninclude "rotcal:lib/focus.mprog"\n'
-                 "x = focus_X(1 mm)\nreport x\n")
+                 "x = focus_X(1 mm, middle_rows())\nreport x\n")
     loaded = _load(path)
     assert loaded.unit is not None and _errors(loaded) == []
     assert list(loaded.sources) == ["prog.mprog", "rotcal:lib/focus.mprog"]

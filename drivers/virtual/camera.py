@@ -6,6 +6,8 @@ the mounting and magnification tolerances, drawn once from the machine seed), th
 into counts: electrons = radiance × full well; noise σ = √(electrons + read noise²) (shot
 noise in its Gaussian limit, fine above a few electrons); counts = electrons scaled to the
 bit depth, rounded and clipped. The frame carries the scale readings, not the truth.
+A window of the sensor is rendered alone (its principal point shifted, so its pixels are
+the whole frame's there), and takes the time its rows and pixels take (timing.FrameTiming).
 """
 
 from __future__ import annotations
@@ -26,9 +28,11 @@ from rotcal.drivers.virtual.render import LayerCache, render
 from rotcal.drivers.virtual.rng import Seeds
 from rotcal.drivers.virtual.scene import CameraSpec, ErrorSpec
 from rotcal.drivers.virtual.table import VirtualTable
-from rotcal.drivers.virtual.timing import Clock
+from rotcal.drivers.virtual.timing import Clock, FrameTiming
 from rotcal.drivers.virtual.world import World
-from rotcal.machine import AXIS_NAMES, Frame
+from rotcal.machine import AXIS_NAMES, Frame, Window, window_of_sensor
+
+DEVICE = "virtual camera"
 
 
 # Standard normal deviates by inverse-CDF lookup from 16-bit uniforms: faster than numpy's
@@ -101,6 +105,7 @@ class Optics:
     true_pixel_mm: float
     roll_rad: float
     blur: Blur
+    decimation: int  # each pixel stands for decimation × decimation of the sensor's
 
     @classmethod
     def build(cls, spec: CameraSpec, errors: ErrorSpec, decimation: int, seeds: Seeds) -> Optics:
@@ -112,7 +117,7 @@ class Optics:
         k = spec.pixel_size * decimation
         return cls(spec.width_px // decimation, spec.height_px // decimation, k,
                    k * (1.0 + scale), roll,
-                   Blur(spec.numerical_aperture, spec.wavelength, spec.max_blur))
+                   Blur(spec.numerical_aperture, spec.wavelength, spec.max_blur), decimation)
 
 
 class VirtualCamera:
@@ -131,6 +136,8 @@ class VirtualCamera:
         self._noise = errors.enabled and errors.pixel_noise
         self._rng = seeds.run_stream("pixels")
         self._layers = LayerCache()  # what one capture rendered that the next may reuse
+        self._timing = FrameTiming(spec.exposure_s, spec.row_time_s, spec.blank_rows,
+                                   spec.transfer_s, spec.height_px, spec.width_px)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -158,23 +165,32 @@ class VirtualCamera:
         return 0.21 * self._spec.wavelength / self._spec.numerical_aperture \
             / self._optics.nominal_pixel_mm
 
-    def capture_time_s(self) -> float:
-        return self._spec.exposure_s + self._spec.transfer_s
+    def capture_time_s(self, window: Window | None = None) -> float:
+        """A frame's time (of `window` only, if given): exposure, then the sensor's rows
+        read out or the link's transfer, the longer (timing.FrameTiming). A decimated
+        sensor's window stands for decimation² as many of the real sensor's pixels."""
+        read = window_of_sensor(window, self.shape, DEVICE)
+        d = self._optics.decimation
+        return self._timing.frame_s(read.height * d, read.width * d)
 
-    def _radiance(self) -> npt.NDArray[np.float32]:
-        """The noise-free image, fractions of full well."""
+    def _radiance(self, window: Window | None = None) -> npt.NDArray[np.float32]:
+        """The noise-free image of `window` (the whole sensor for None), fractions of full
+        well: the whole frame's pixels there, rendered with the principal point at the
+        sensor's centre."""
+        window = window_of_sensor(window, self.shape, DEVICE)
         o = self._optics
         x, y, z = self._axes._true_position_mm()
         view = View((float(x), float(y), float(z)), o.true_pixel_mm, o.roll_rad,
-                    o.width_px, o.height_px)
+                    window.width, window.height, principal_px=window.centre_px)
         bodies = self._world.bodies(self._table._true_angle_deg())
         return render(bodies, view, o.blur, self._lighting, self._layers)
 
-    def capture(self) -> Frame:
+    def capture(self, window: Window | None = None) -> Frame:
+        read = window_of_sensor(window, self.shape, DEVICE)
         spec = self._spec
-        pixels = to_counts(self._radiance(), spec.bit_depth, spec.full_well_e,
+        pixels = to_counts(self._radiance(read), spec.bit_depth, spec.full_well_e,
                            spec.read_noise_e, self._rng if self._noise else None)
-        self._clock.advance(self.capture_time_s())
+        self._clock.advance(self.capture_time_s(read))
         return Frame(pixels=pixels, bit_depth=spec.bit_depth,
                      readings_mm={n: self._axes.read(n) for n in AXIS_NAMES},
-                     table_deg=self._table.read_angle())
+                     table_deg=self._table.read_angle(), window=window)

@@ -99,16 +99,25 @@ def gaussian_kernel(sigma_px: float) -> npt.NDArray[np.float32]:
 
 @dataclass(frozen=True)
 class View:
-    """Where the camera is (true focal point, mm) and how the plane maps to pixels."""
+    """Where the camera is (true focal point, mm) and how the plane maps to pixels.
+
+    `width_px` × `height_px` is the image rendered: the whole sensor, or a window of it.
+    The principal point (where the optical axis meets the image) is the image centre, or
+    `principal_px` for a window: the sensor's centre in the window's pixels, so that the
+    window's pixels are the whole frame's there."""
 
     focus_mm: tuple[float, float, float]
     pixel_mm: float  # true object-side pixel size
     roll_rad: float
     width_px: int
     height_px: int
+    principal_px: tuple[float, float] | None = None
 
     @property
     def centre_px(self) -> tuple[float, float]:
+        """The principal point (u, v), px."""
+        if self.principal_px is not None:
+            return self.principal_px
         return ((self.width_px - 1) / 2.0, (self.height_px - 1) / 2.0)
 
     def to_px(self, y: npt.ArrayLike, z: npt.ArrayLike) -> npt.NDArray[np.float64]:

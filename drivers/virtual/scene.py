@@ -33,6 +33,7 @@ from rotcal.drivers.virtual.artifacts import (
 )
 from rotcal.drivers.virtual.optics import na_from_depth_of_field
 from rotcal.drivers.virtual.rng import Seeds
+from rotcal.drivers.virtual.timing import IMX252_BLANK_ROWS, IMX252_ROW_TIME_S
 
 PAPER_ORIGIN_MM = (204.8328, 278.4686, -10.2804)
 MAX_TILT_DEG = 1.0  # beyond this the table is not "adjusted parallel to Z" (paper, sec. 3)
@@ -114,7 +115,9 @@ class CameraSpec(Spec):
     wavelength: Annotated[float, Field(gt=0.0, le=0.002)] = 0.55e-3  # mm, up to 2 µm
     max_blur: Annotated[float, Field(gt=0.0, le=1.0)] = 0.06  # mm, σ where defocus is clamped
     exposure_s: Annotated[float, Field(gt=0.0, le=10.0)] = 0.005
-    transfer_s: Annotated[float, Field(ge=0.0, le=10.0)] = 0.008
+    transfer_s: Annotated[float, Field(ge=0.0, le=10.0)] = 0.008  # a whole frame over the link
+    row_time_s: Annotated[float, Field(gt=0.0, le=0.01)] = IMX252_ROW_TIME_S
+    blank_rows: Annotated[int, Field(ge=0, le=10_000)] = IMX252_BLANK_ROWS
     full_well_e: Annotated[float, Field(gt=0.0, le=1e7)] = 10500.0
     read_noise_e: Annotated[float, Field(ge=0.0, le=1e4)] = 2.4
 

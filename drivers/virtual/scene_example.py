@@ -50,7 +50,9 @@ numerical_aperture = 0.0367   # from the 0.44 mm depth of field: DOF = lambda/NA
 wavelength = 0.00055          # mm (green)
 max_blur = 0.06               # mm, defocus blur sigma is clamped here (~3 mm from focus)
 exposure_s = 0.005
-transfer_s = 0.008            # USB3 readout of one frame
+transfer_s = 0.008            # a whole frame over the link (USB3); a window: its share of it
+row_time_s = 0.00000598       # one sensor row read out (IMX252, 12 bits, 4 lanes); a window
+blank_rows = 46               # reads its rows, plus these, while the link carries it
 full_well_e = 10500.0         # electrons at full scale
 read_noise_e = 2.4            # electrons RMS
 

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from rotcal.cli.common import UsageError
-from rotcal.machine import AXIS_NAMES, AxisLimits, Frame, Machine, MachineError
+from rotcal.machine import AXIS_NAMES, AxisLimits, Frame, Machine, MachineError, Window
 
 if TYPE_CHECKING:  # the drivers are imported only when a run needs them
     from rotcal.drivers.config import MachineConfig
@@ -265,5 +265,5 @@ class NoMachine:
     def pixel_size_mm(self) -> float:
         _unused()
 
-    def capture(self) -> Frame:
+    def capture(self, window: Window | None = None) -> Frame:
         _unused()

@@ -29,7 +29,7 @@ from typing import Any, Generic, Protocol, TypeVar
 from rotcal import ast
 from rotcal import types as t
 from rotcal.diagnostics import LocatedError
-from rotcal.machine import Frame, LensData
+from rotcal.machine import Frame, LensData, Window
 from rotcal.units import Dimension, Quantity
 from rotcal.values import Value, kind_of
 from rotcal.vision.contracts import Vision
@@ -72,6 +72,11 @@ class RunContext(Protocol):
         ...
 
     @property
+    def sensor(self) -> tuple[int, int]:
+        """(rows, columns) of the camera's whole sensor (machine.Camera.shape)."""
+        ...
+
+    @property
     def last_image(self) -> str | None:
         """Where the last frame taken was saved in the run record (None if it was not)."""
         ...
@@ -92,8 +97,9 @@ class RunContext(Protocol):
         """Move one axis, journaled at `span` (an error if it is locked)."""
         ...
 
-    def grab(self, span: ast.Span, save: bool) -> Frame:
-        """A frame from the camera, journaled at `span`; saved as an image if `save`."""
+    def grab(self, span: ast.Span, save: bool, window: Window | None = None) -> Frame:
+        """A frame from the camera (of `window` only, if given), journaled at `span` with
+        the window it is; saved as an image if `save`."""
         ...
 
     @property
@@ -162,7 +168,9 @@ class Primitive(ABC, Generic[N]):
 # ---------------------------------------------------------------- shared pieces
 # What several primitives do alike: measure the last frame; and `polarity` and
 # `in REGION`, rules of the language's grammar (grammar/mprog.lark) that several use:
-# their checks, values and text are here, once.
+# their checks, values and text are here, once. A region is in the full sensor's pixels,
+# whatever window the frame it is measured on was read out of (docs/language.md,
+# "Windows").
 
 
 def measured_frame(run: RunContext, what: str, span: ast.Span) -> Frame:
@@ -171,6 +179,45 @@ def measured_frame(run: RunContext, what: str, span: ast.Span) -> Frame:
         raise LocatedError(f"no image yet: 'capture' (or focus, or seek) before '{what}'",
                            span)
     return run.last_frame
+
+
+def _region_words(region: Region) -> str:
+    return f"u {region.u0}..{region.u1}, v {region.v0}..{region.v1} px"
+
+
+def window_of(region: Region, sensor: tuple[int, int], span: ast.Span) -> Window:
+    """`in REGION` as the window of the sensor (rows, columns) a camera reads out; an error
+    at `span` where the region reaches outside the sensor."""
+    rows, columns = sensor
+    if not (region.u1 <= columns and region.v1 <= rows):
+        raise LocatedError(f"the region {_region_words(region)} reaches outside the "
+                           f"{columns} x {rows} px sensor", span)
+    return Window(region.u0, region.v0, region.u1 - region.u0, region.v1 - region.v0, sensor)
+
+
+def in_frame(frame: Frame, region: Region | None, what: str, span: ast.Span) -> Region | None:
+    """`in REGION` (full-sensor px) in the pixels of `frame`, which may be a window of the
+    sensor; an error at `span` where the region reaches outside what the frame holds."""
+    if region is None:
+        return None
+    window = frame.sensor_window
+    rows, columns = window.sensor
+    if not (region.u1 <= columns and region.v1 <= rows):
+        raise LocatedError(f"{what}: the region {_region_words(region)} reaches outside "
+                           f"the {columns} x {rows} px sensor", span)
+    if not (window.u0 <= region.u0 and region.u1 <= window.u1
+            and window.v0 <= region.v0 and region.v1 <= window.v1):
+        raise LocatedError(
+            f"{what}: the region {_region_words(region)} reaches outside the last frame, "
+            f"read out of the window u {window.u0}..{window.u1}, v {window.v0}..{window.v1} "
+            "px: capture the whole frame, or in a region that holds this one, first", span)
+    return in_window(region, window)
+
+
+def in_window(region: Region, window: Window) -> Region:
+    """A region of the sensor (inside `window`) in the pixels of the window's frame."""
+    return Region(region.u0 - window.u0, region.v0 - window.v0,
+                  region.u1 - window.u0, region.v1 - window.v0)
 
 
 def check_region(check: TypeContext, region: ast.Expr | None) -> None:
@@ -184,8 +231,11 @@ def check_region(check: TypeContext, region: ast.Expr | None) -> None:
 
 def region_of(run: RunContext, region: ast.Expr | None) -> Region | None:
     """`in REGION` at run time: the region, if given."""
-    if region is None:
-        return None
+    return None if region is None else region_value(run, region)
+
+
+def region_value(run: RunContext, region: ast.Expr) -> Region:
+    """A region expression's value (an error at it for any other value)."""
     value = run.evaluate(region)
     if not isinstance(value, Region):
         raise LocatedError(f"a region is made with region(u0, v0, u1, v1), not "

@@ -1,5 +1,6 @@
 """`edge vertical [polarity rising] [in REGION]`: a straight edge in the last image taken,
-per the conventions (its offset from the image centre and its angle; docs/vision.md)."""
+per the conventions (its offset from the image centre and its angle; docs/vision.md). On a
+frame read out of a window, the region and the offset are the whole sensor's all the same."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from rotcal.primitives.base import (
     TypeContext,
     Unparser,
     check_region,
+    in_frame,
     measured_frame,
     polarity_text,
     region_of,
@@ -79,11 +81,12 @@ class EdgePrimitive(Primitive[Edge]):
 
     def run(self, node: Edge, run: RunContext) -> Value:
         frame = measured_frame(run, "edge", node.span)
-        region = region_of(run, node.region)
+        region = in_frame(frame, region_of(run, node.region), "edge", node.span)
         try:
             found = run.vision.measure_edge(frame.pixels, node.orientation, region=region,
                                             polarity=node.polarity,
-                                            full_scale_level=frame.full_scale)
+                                            full_scale_level=frame.full_scale,
+                                            centre=frame.sensor_window.centre_px)
         except VisionError as exc:
             raise LocatedError(f"edge {node.orientation}: {exc}", node.span) from None
         return edge_value(found, node.span, run)

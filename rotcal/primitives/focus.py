@@ -1,5 +1,11 @@
 """`focus along X within ± 0.5 mm [in REGION] [captures N]`: move one axis to best focus;
-its value is that position, fitted on the axis's own scale (docs/vision.md, "Autofocus")."""
+its value is that position, fitted on the axis's own scale (docs/vision.md, "Autofocus").
+
+With a region, the camera reads out only the window about it (`focus_window`): the region
+itself, its edges rounded out to FOCUS_WINDOW_STEP_PX. No margin is added for the focus
+measure's Gaussian and Laplacian: the measure cuts the region out first and reflects at its
+border (vision.focus_measures), so it reads no pixel outside the region, and a window's
+focus curve is the whole frame's to the bit (docs/language.md, "Windows")."""
 
 from __future__ import annotations
 
@@ -11,6 +17,7 @@ import numpy.typing as npt
 from rotcal import ast
 from rotcal import types as t
 from rotcal.diagnostics import LocatedError
+from rotcal.machine import Window
 from rotcal.primitives.base import (
     Builder,
     Primitive,
@@ -18,12 +25,14 @@ from rotcal.primitives.base import (
     TypeContext,
     Unparser,
     check_region,
-    region_of,
+    in_window,
     region_text,
+    region_value,
+    window_of,
 )
 from rotcal.units import DIMENSIONLESS, LENGTH, Quantity
 from rotcal.values import Value
-from rotcal.vision.types import DEFAULT_FOCUS_CAPTURES, MIN_FOCUS_CAPTURES, VisionError
+from rotcal.vision.types import DEFAULT_FOCUS_CAPTURES, MIN_FOCUS_CAPTURES, Region, VisionError
 
 
 class AroundHere(ast.Node):
@@ -56,18 +65,32 @@ def _captures_message(count: Value) -> str:
             f"{MIN_FOCUS_CAPTURES}, not {count}")
 
 
-class _AxisStage:
-    """One axis and the camera, as the autofocus search sees them; every action journaled."""
+FOCUS_WINDOW_STEP_PX = 8
+"""A focus window's edges lie on multiples of 8 px (or on the sensor's edges): the steps in
+which industrial cameras commonly set OffsetX, Width, OffsetY and Height (the IMX252's
+width goes in 8 or 16 px, its height in 4, docs/virtual-machine.md); a driver whose device
+steps coarser reads the window about it and cuts it out (docs/drivers.md)."""
 
-    def __init__(self, run: RunContext, axis: str, span: ast.Span) -> None:
-        self.run, self.axis, self.span = run, axis, span
+
+def focus_window(region: Region, sensor: tuple[int, int], span: ast.Span) -> Window:
+    """The window a focus in `region` reads out: the region rounded out to the steps."""
+    return window_of(region, sensor, span).aligned(FOCUS_WINDOW_STEP_PX)
+
+
+class _AxisStage:
+    """One axis and the camera (reading `window` only, if given), as the autofocus search
+    sees them; every action journaled."""
+
+    def __init__(self, run: RunContext, axis: str, span: ast.Span,
+                 window: Window | None) -> None:
+        self.run, self.axis, self.span, self.window = run, axis, span, window
 
     def move_to(self, position_mm: float) -> float:
         self.run.move(self.axis, position_mm, self.span)
         return self.run.reading(self.axis)
 
     def capture(self) -> npt.NDArray[Any]:
-        return self.run.grab(self.span, save=False).pixels
+        return self.run.grab(self.span, save=False, window=self.window).pixels
 
 
 class FocusPrimitive(Primitive[Focus]):
@@ -111,14 +134,18 @@ focus_span: PLUSMINUS sum               -> around_here
         if run.is_locked(node.axis):
             raise LocatedError(f"axis {node.axis} is locked; focus needs it free", node.span)
         lower, upper = self._range(node, run)
-        region = region_of(run, node.region)
+        region, window = None, None
+        if node.region is not None:
+            in_sensor = region_value(run, node.region)
+            window = focus_window(in_sensor, run.sensor, node.region.span)
+            region = in_window(in_sensor, window)  # in the window's own pixels
         captures = self._captures(node.captures, run)
         try:
             # the lens data, if the camera offers them: the depth of field spaces the
             # search, the in-focus blur sets the focus measure's smoothing
             lens = run.lens
             result = run.vision.autofocus(
-                _AxisStage(run, node.axis, node.span), lower, upper, region=region,
+                _AxisStage(run, node.axis, node.span, window), lower, upper, region=region,
                 depth_of_field_mm=lens.depth_of_field_mm,
                 in_focus_blur_px=lens.in_focus_blur_px, max_captures=captures)
         except VisionError as exc:
@@ -126,6 +153,7 @@ focus_span: PLUSMINUS sum               -> around_here
         run.log("focus", node.span, axis=node.axis, lower_mm=lower, upper_mm=upper,
                 best_mm=result.best_position_mm, reading_mm=result.final_reading_mm,
                 captures=result.captures, model=result.model,
+                window=None if window is None else window.record(),
                 samples=[[s.position_mm, s.measure] for s in result.samples])
         # the fitted peak on the axis's scale: the reading at rest would add the axis's
         # settling scatter and its 0.5 µm steps to every focused position

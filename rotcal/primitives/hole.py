@@ -19,6 +19,7 @@ from rotcal.primitives.base import (
     TypeContext,
     Unparser,
     check_region,
+    in_frame,
     measured_frame,
     region_of,
     region_text,
@@ -95,17 +96,17 @@ HOLE_POLARITY: "dark" | "bright"'''
 
     def run(self, node: Hole, run: RunContext) -> Value:
         frame = measured_frame(run, "hole", node.span)
-        region = region_of(run, node.region)
+        region = in_frame(frame, region_of(run, node.region), "hole", node.span)
         about = None if node.about is None else _px(run, node.about, "a hole's expected diameter")
+        centre = frame.sensor_window.centre_px  # the sensor's centre, in the frame's pixels
         start = None
         if node.near is not None:
-            rows, columns = frame.pixels.shape
-            start = ((columns - 1) / 2 + _px(run, node.near[0], "where a hole is looked for"),
-                     (rows - 1) / 2 + _px(run, node.near[1], "where a hole is looked for"))
+            start = (centre[0] + _px(run, node.near[0], "where a hole is looked for"),
+                     centre[1] + _px(run, node.near[1], "where a hole is looked for"))
         try:
             rim = run.vision.find_hole(frame.pixels, start=start, polarity=node.polarity,
                                        region=region, expected_diameter_px=about,
-                                       full_scale_level=frame.full_scale)
+                                       full_scale_level=frame.full_scale, centre=centre)
         except VisionError as exc:
             raise LocatedError(f"hole: {exc}", node.span) from None
         return _rim_value(rim, node.span, run)

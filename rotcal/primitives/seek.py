@@ -64,7 +64,8 @@ class SeekPrimitive(Primitive[Seek]):
             try:
                 found = run.vision.measure_edge(frame.pixels, node.orientation,
                                                 polarity=node.polarity,
-                                                full_scale_level=frame.full_scale)
+                                                full_scale_level=frame.full_scale,
+                                                centre=frame.sensor_window.centre_px)
             except (NoEdgeError, CompetingEdgesError) as exc:
                 run.log("seek_step", node.span, reason=str(exc))
                 found = None

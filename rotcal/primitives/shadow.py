@@ -14,6 +14,7 @@ from rotcal.primitives.base import (
     TypeContext,
     Unparser,
     check_region,
+    in_frame,
     measured_frame,
     region_of,
     region_text,
@@ -47,10 +48,11 @@ class ShadowPrimitive(Primitive[Shadow]):
 
     def run(self, node: Shadow, run: RunContext) -> Value:
         frame = measured_frame(run, "shadow", node.span)
-        region = region_of(run, node.region)
+        region = in_frame(frame, region_of(run, node.region), "shadow", node.span)
         try:
             found = run.vision.measure_shadow(frame.pixels, region=region,
-                                              full_scale_level=frame.full_scale)
+                                              full_scale_level=frame.full_scale,
+                                              centre=frame.sensor_window.centre_px)
         except VisionError as exc:
             raise LocatedError(f"shadow: {exc}", node.span) from None
         run.log("shadow", node.span, image=run.last_image, fraction=found.fraction,

@@ -32,17 +32,20 @@ BAND_PX = 40.0  # the re-measurement looks this far either side of the recorded 
 
 @dataclass(frozen=True)
 class EdgeLine:
-    """A line in the conventions' form, for an image of `width` × `height` px."""
+    """A line in the conventions' form, for an image of `width` × `height` px whose offsets
+    are measured from `centre` (u, v): the sensor's centre in the image's pixels, the image
+    centre unless the image is a window (`sensor_centre`)."""
 
     orientation: str
     offset_px: float
     angle_deg: float
     width: int
     height: int
+    centre: tuple[float, float]
 
     def at(self, along: float) -> float:
         """The line's u at row `along` (vertical edge) or its v at column `along`."""
-        uc, vc = (self.width - 1) / 2.0, (self.height - 1) / 2.0
+        uc, vc = self.centre
         slope = math.tan(math.radians(self.angle_deg))
         if self.orientation == "vertical":
             return uc + self.offset_px + slope * (along - vc)
@@ -50,7 +53,7 @@ class EdgeLine:
 
     def centre_point(self) -> tuple[float, float]:
         """Where the line crosses the centre row (vertical) or column (horizontal), (u, v)."""
-        uc, vc = (self.width - 1) / 2.0, (self.height - 1) / 2.0
+        uc, vc = self.centre
         if self.orientation == "vertical":
             return self.at(vc), vc
         return uc, self.at(uc)
@@ -60,6 +63,26 @@ class EdgeLine:
         if self.orientation == "vertical":
             return self.at(v0), v0, self.at(v1), v1
         return u0, self.at(u0), u1, self.at(u1)
+
+
+def sensor_centre(capture: dict[str, Any] | None, width: int, height: int
+                  ) -> tuple[float, float]:
+    """The sensor's centre in the pixels of a saved image of `width` × `height` px: the
+    image centre, unless its capture event records a window of a larger sensor."""
+    window = as_dict((capture or {}).get("window"))
+    sensor, u0, v0 = window.get("sensor"), as_float(window.get("u0")), as_float(window.get("v0"))
+    if (isinstance(sensor, list) and len(sensor) == 2 and u0 is not None and v0 is not None
+            and all(as_float(n) is not None for n in sensor)):
+        columns, rows = (float(n) for n in sensor)
+        return ((columns - 1) / 2.0 - u0, (rows - 1) / 2.0 - v0)
+    return ((width - 1) / 2.0, (height - 1) / 2.0)
+
+
+def _centre_words(capture: dict[str, Any] | None, width: int, height: int) -> str:
+    """What the blue cross marks: where the edge's offset is measured from."""
+    if sensor_centre(capture, width, height) == ((width - 1) / 2.0, (height - 1) / 2.0):
+        return "the image centre"
+    return "the sensor's centre, the offset's origin (the image is a window of the sensor)"
 
 
 def png_data_uri(pixels: npt.NDArray[np.uint8]) -> str:
@@ -125,7 +148,7 @@ def _remeasure(image: npt.NDArray[Any], event: dict[str, Any], recorded: EdgeLin
     try:
         found = measure_edge(image, recorded.orientation,  # type: ignore[arg-type]
                              region=_band(recorded), polarity=polarity,
-                             full_scale_level=full_scale)
+                             full_scale_level=full_scale, centre=recorded.centre)
     except VisionError as exc:
         return None, ("measuring the saved image again about the recorded line found no "
                       f"edge ({esc(exc)}); the recorded line is drawn, without points")
@@ -221,7 +244,8 @@ def edge_figure(run: RunData, shot: EdgeShot, index: int, images: Images) -> str
         recorded = None
         found, note = None, "the record holds no line for this edge"
     else:
-        recorded = EdgeLine(orientation, offset, angle, width, height)
+        recorded = EdgeLine(orientation, offset, angle, width, height,
+                            sensor_centre(shot.capture, width, height))
         found, note = _remeasure(image, e, recorded, full_scale)
     preview, shown_w, shown_h = images.preview(shot.image, OVERVIEW_WIDTH_PX)
     whole_box = (-0.5, -0.5, width - 0.5, height - 0.5)
@@ -236,9 +260,9 @@ def edge_figure(run: RunData, shot: EdgeShot, index: int, images: Images) -> str
     zw, zh = min(ZOOM_PX, width), min(ZOOM_PX, height)
     body += (f"<rect x=\"{zu0 - 0.5}\" y=\"{zv0 - 0.5}\" width=\"{zw}\" height=\"{zh}\" "
              "class=\"zoombox\" vector-effect=\"non-scaling-stroke\"/>")
-    cross = (f"<path d=\"M{(width - 1) / 2 - 12:.1f} {(height - 1) / 2:.1f}h24M"
-             f"{(width - 1) / 2:.1f} {(height - 1) / 2 - 12:.1f}v24\" class=\"centre\" "
-             "vector-effect=\"non-scaling-stroke\"/>")
+    cu, cv = sensor_centre(shot.capture, width, height)  # where offsets are measured from
+    cross = (f"<path d=\"M{cu - 12:.1f} {cv:.1f}h24M{cu:.1f} {cv - 12:.1f}v24\" "
+             "class=\"centre\" vector-effect=\"non-scaling-stroke\"/>")
     overview = _overlaid(preview, (whole_box[0], whole_box[1], width, height),
                          shown_w, shown_h, body + cross, f"{shot.image}, whole", "whole")
 
@@ -261,7 +285,8 @@ def edge_figure(run: RunData, shot: EdgeShot, index: int, images: Images) -> str
     return (f"<figure class=\"edge\"><div class=\"pair\">{overview}{zoom}{facts}</div>"
             f"<figcaption>{caption_head}Left: the whole image (a JPEG preview); right: the "
             "yellow box enlarged, its pixels exact. "
-            f"Red: the fitted line; blue cross: the image centre. {note[0].upper()}{note[1:]}. "
+            f"Red: the fitted line; blue cross: {_centre_words(shot.capture, width, height)}. "
+            f"{note[0].upper()}{note[1:]}. "
             f"<span class=\"muted\">{esc(shot.image)}; {esc(zoom_place)}.</span></figcaption>"
             "</figure>")
 

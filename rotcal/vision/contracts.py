@@ -4,6 +4,11 @@
 synthetic one in tests and benchmarks). `Vision` is what a program's image primitives ask
 of the vision module (rotcal/primitives): `rotcal.vision` itself is one, a test's fake
 another. A new image primitive adds its function here and in `rotcal.vision`.
+
+Images are plain arrays; a measurement's `centre` (u, v) is the point its offsets are
+measured from, in the image's pixels: the image centre unless the image is a window of a
+larger sensor, whose centre the caller then gives (machine.Window.centre_px), so that every
+offset is the whole frame's.
 """
 
 from __future__ import annotations
@@ -46,15 +51,18 @@ class Vision(Protocol):
 
     def measure_edge(self, image: npt.NDArray[Any], orientation: Orientation, *,
                      region: Region | None = None, polarity: Polarity | None = None,
-                     full_scale_level: float | None = None) -> EdgeMeasurement: ...
+                     full_scale_level: float | None = None,
+                     centre: tuple[float, float] | None = None) -> EdgeMeasurement: ...
 
     def measure_shadow(self, image: npt.NDArray[Any], *, region: Region | None = None,
-                       full_scale_level: float | None = None) -> ShadowMeasurement: ...
+                       full_scale_level: float | None = None,
+                       centre: tuple[float, float] | None = None) -> ShadowMeasurement: ...
 
     def find_hole(self, image: npt.NDArray[Any], *, start: tuple[float, float] | None = None,
                   polarity: HolePolarity | None = None,
                   region: Region | None = None, expected_diameter_px: float | None = None,
-                  full_scale_level: float | None = None) -> Hole: ...
+                  full_scale_level: float | None = None,
+                  centre: tuple[float, float] | None = None) -> Hole: ...
 
     def autofocus(self, stage: FocusStage, lower_mm: float, upper_mm: float, *,
                   region: Region | None = None,

@@ -29,7 +29,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from rotcal.vision.images import as_grey_2d, crop, full_scale, scale_words
+from rotcal.vision.images import as_grey_2d, crop, full_scale, image_centre, scale_words
 from rotcal.vision.types import (
     CompetingEdgesError,
     EdgeMeasurement,
@@ -249,6 +249,7 @@ def measure_edge(
     min_contrast: float = 0.1,
     min_points: int = 20,
     full_scale_level: float | None = None,
+    centre: tuple[float, float] | None = None,
 ) -> EdgeMeasurement:
     """Measure one straight edge: offset from the image centre and angle (conventions.md).
 
@@ -257,6 +258,9 @@ def measure_edge(
     integers, the image's maximum for floats, or `full_scale_level` when given (e.g. 4095
     for 12-bit pixels in 16-bit words). `polarity` None takes the stronger of the two. An
     edge that crosses only some lines is measured on those (at least `min_points` of them).
+    `centre` (u, v), in the image's pixels, is where the offset is measured from (on its row
+    or column) in place of the image centre: the full sensor's centre when the image is a
+    window of it (machine.Window.centre_px), so the offset is the whole frame's.
 
     Raises NoEdgeError when no edge of the orientation (and polarity) is in view, and
     VisionError for two competing edges or a region too small.
@@ -269,15 +273,15 @@ def measure_edge(
     scale = full_scale_level if full_scale_level is not None else full_scale(grey)
     patch_raw = crop(grey, region, "edge")
     u0, v0 = (region.u0, region.v0) if region is not None else (0, 0)
-    height, width = grey.shape
+    u_c, v_c = image_centre(grey) if centre is None else centre
     if orientation == "vertical":
         patch = patch_raw
         across0, along0 = u0, v0
-        across_c, along_c = (width - 1) / 2.0, (height - 1) / 2.0
+        across_c, along_c = u_c, v_c
     else:
         patch = patch_raw.T  # a view: lines are the image's columns
         across0, along0 = v0, u0
-        across_c, along_c = (height - 1) / 2.0, (width - 1) / 2.0
+        across_c, along_c = v_c, u_c
     threshold = min_contrast * scale
     found = _find(patch, polarity, 0.5 * threshold, scale)
     first = _locate(patch, found.line, FIRST_WINDOW_PX, found.sign, 0.5 * threshold)

@@ -39,7 +39,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import ndimage, optimize, stats
 
-from rotcal.vision.images import as_grey_2d, crop, full_scale, scale_words
+from rotcal.vision.images import as_grey_2d, crop, full_scale, image_centre, scale_words
 from rotcal.vision.types import (
     Hole,
     HolePolarity,
@@ -576,6 +576,7 @@ def find_hole(
     min_contrast: float = 0.1,
     rays: int = RAYS,
     full_scale_level: float | None = None,
+    centre: tuple[float, float] | None = None,
 ) -> Hole:
     """Find one hole's rim: its centre, diameter or axes, orientation and roundness.
 
@@ -585,6 +586,9 @@ def find_hole(
     shows. `expected_diameter_px` narrows the first search to 0.4–2× its radius.
     `min_contrast`: the smallest rim step accepted (median), a fraction of full scale — the
     dtype's maximum for integers, the image's for floats, or `full_scale_level`.
+    `centre` (u, v), in the image's pixels, is where the offsets are measured from in place
+    of the image centre (a window's sensor centre, machine.Window.centre_px); positions
+    and points stay in the image's own pixels.
 
     Raises NoHoleError when no rim is found (with what was missing), VisionError for a bad
     argument or region.
@@ -629,10 +633,11 @@ def find_hole(
     margin = np.maximum(BAND_PX + 2 * first.sigma, 0.15 * expected)
     second = _ray_pass(patch, again, (np.maximum(expected - margin, 0.0), expected + margin),
                        sign, 0.5 * threshold, scale)
-    return _result(second, grey.shape, (u_off, v_off), origin.polarity, threshold, scale)
+    image_c = image_centre(grey) if centre is None else centre
+    return _result(second, image_c, (u_off, v_off), origin.polarity, threshold, scale)
 
 
-def _result(p: _Pass, shape: tuple[int, ...], offset: tuple[int, int],
+def _result(p: _Pass, image_c: tuple[float, float], offset: tuple[int, int],
             polarity: HolePolarity, threshold: float, scale: float) -> Hole:
     """Step 5's fits and the Hole: corrected for the blur's curvature bias, circle or ellipse."""
     rays = p.rays.theta.size
@@ -666,7 +671,6 @@ def _result(p: _Pass, shape: tuple[int, ...], offset: tuple[int, int],
             f"least 5σ + 8 = {narrowest:.1f} px across (focus, or more pixels on the hole)")
     used_res = fit.residual[fit.used]
     u0, v0 = offset
-    height, width = shape
     centre_u, centre_v = e.u + u0, e.v + v0
     circle = fit.model == "circle"
     return Hole(
@@ -674,8 +678,8 @@ def _result(p: _Pass, shape: tuple[int, ...], offset: tuple[int, int],
         polarity=polarity,
         centre_u_px=centre_u,
         centre_v_px=centre_v,
-        offset_u_px=centre_u - (width - 1) / 2,
-        offset_v_px=centre_v - (height - 1) / 2,
+        offset_u_px=centre_u - image_c[0],
+        offset_v_px=centre_v - image_c[1],
         diameter_px=2 * e.a,
         major_px=2 * e.a,
         minor_px=2 * e.b,

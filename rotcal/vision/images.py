@@ -122,6 +122,13 @@ def as_grey_2d(image: npt.NDArray[Any], what: str) -> npt.NDArray[Any]:
     return array
 
 
+def image_centre(image: npt.NDArray[Any]) -> tuple[float, float]:
+    """The image centre ((W − 1)/2, (H − 1)/2), (u, v) px: where conventions.md measures
+    offsets from, unless a caller gives another point (a window's sensor centre)."""
+    rows, cols = image.shape[:2]
+    return ((cols - 1) / 2.0, (rows - 1) / 2.0)
+
+
 def crop(image: npt.NDArray[Any], region: Region | None, what: str) -> npt.NDArray[Any]:
     """The part of `image` inside `region` (all of it for None); VisionError if it is empty
     or reaches outside the image."""

@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from rotcal.vision.images import as_grey_2d, crop, full_scale
+from rotcal.vision.images import as_grey_2d, crop, full_scale, image_centre
 from rotcal.vision.types import Region, ShadowMeasurement
 
 DARK_LEVEL = 0.5
@@ -24,13 +24,15 @@ DARK_LEVEL = 0.5
 
 
 def measure_shadow(image: npt.NDArray[Any], *, region: Region | None = None,
-                   full_scale_level: float | None = None) -> ShadowMeasurement:
+                   full_scale_level: float | None = None,
+                   centre: tuple[float, float] | None = None) -> ShadowMeasurement:
     """The dark pixels of `image` (in `region`, if given): their share and their centroid.
 
     Full scale is the dtype's maximum for integers, the image's maximum for floats, or
     `full_scale_level` when given (e.g. 4095 for 12-bit pixels in 16-bit words). The
-    centroid is from the image centre (not the region's), along +u and +v as conventions.md
-    sets them; it is (0, 0) when nothing is dark. Raises VisionError for a region outside
+    centroid is from the image centre (not the region's), or from `centre` (u, v) px when
+    given (a window's sensor centre), along +u and +v as conventions.md sets them; it is
+    (0, 0) when nothing is dark. Raises VisionError for a region outside
     the image or an image that is not 2-D grey.
     """
     grey = as_grey_2d(image, "shadow")
@@ -42,10 +44,10 @@ def measure_shadow(image: npt.NDArray[Any], *, region: Region | None = None,
     if count == 0:
         return ShadowMeasurement(fraction=0.0, u_px=0.0, v_px=0.0, pixels=0)
     u0, v0 = (region.u0, region.v0) if region is not None else (0, 0)
-    height, width = grey.shape
+    u_c, v_c = image_centre(grey) if centre is None else centre
     return ShadowMeasurement(
         fraction=count / dark.size,
-        u_px=moments["m10"] / moments["m00"] + u0 - (width - 1) / 2.0,
-        v_px=moments["m01"] / moments["m00"] + v0 - (height - 1) / 2.0,
+        u_px=moments["m10"] / moments["m00"] + u0 - u_c,
+        v_px=moments["m01"] / moments["m00"] + v0 - v_c,
         pixels=count,
     )

@@ -102,7 +102,8 @@ class Hole:
     """A hole's rim: a circle, or an ellipse when the hole is inclined to the view.
 
     Positions are pixel coordinates of the whole image (the top-left pixel's centre is
-    (0, 0), conventions.md); offsets are from the image centre ((W − 1)/2, (H − 1)/2)."""
+    (0, 0), conventions.md); offsets are from the image centre ((W − 1)/2, (H − 1)/2), or
+    from the sensor's centre when the image is a window of it (find_hole's `centre`)."""
 
     shape: HoleShape
     polarity: HolePolarity

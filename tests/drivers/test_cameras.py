@@ -1,4 +1,5 @@
-"""Cameras: orientation into the conventions, greyscale, replay of a folder, OpenCV capture."""
+"""Cameras: orientation into the conventions, greyscale, replay of a folder, OpenCV capture,
+and the windows each reads."""
 
 from __future__ import annotations
 
@@ -13,9 +14,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from rotcal.drivers.cameras import ImageOrientation, OpenCVCamera, ReplayCamera, to_grey
-from rotcal.machine import Camera, MachineError
+from rotcal.machine import Camera, MachineError, Window
 from rotcal.pngbits import with_significant_bits
 from rotcal.record import RunRecord
+from tests.strategies import sensor_windows
 
 ORIENTATIONS = [
     ImageOrientation(u, v)
@@ -239,3 +241,43 @@ def test_a_source_that_names_no_camera_is_refused_before_opencv_sees_it(
     # a negative index crashes this OpenCV build (a segmentation fault); 2^31 is its cv2.error
     with pytest.raises(MachineError, match=r"device index must be from 0|names no camera"):
         OpenCVCamera(source, pixel_size_mm=K_MM)
+
+
+# -- windows (issue 20) ------------------------------------------------------------------------
+
+
+@given(st.sampled_from(ORIENTATIONS), sensor_windows(max_side=12))
+def test_a_frame_s_window_is_the_raw_window_turned(
+        orientation: ImageOrientation,
+        drawn: tuple[tuple[int, int], tuple[int, int, int, int]]) -> None:
+    """What a camera reads of its raw sensor for a window of its (turned) frame."""
+    (rows, columns), (u0, v0, width, height) = drawn
+    raw_shape = (columns, rows) if orientation.transposed else (rows, columns)
+    raw = np.arange(rows * columns, dtype=np.uint16).reshape(raw_shape)
+    window = Window(u0, v0, width, height, (rows, columns))
+    part = orientation.raw_window(window)
+    assert part.sensor == raw_shape
+    assert np.array_equal(orientation.apply(raw)[v0:v0 + height, u0:u0 + width],
+                          orientation.apply(raw[part.v0:part.v1, part.u0:part.u1]))
+
+
+def test_replay_cuts_a_window_out_of_each_image(tmp_path: Path) -> None:
+    raw = np.arange(20, dtype=np.uint8).reshape(4, 5)
+    write_images(tmp_path, [("a.png", raw), ("b.png", raw + 100)])
+    camera = ReplayCamera(tmp_path, pixel_size_mm=K_MM)
+    window = Window(1, 2, 3, 2, camera.shape)
+    frame = camera.capture(window)
+    assert frame.window == window and np.array_equal(frame.pixels, raw[2:4, 1:4])
+    with pytest.raises(MachineError, match="cannot read a window of a 4 x 5 px sensor"):
+        camera.capture(Window(0, 0, 2, 2, (5, 4)))
+    assert np.array_equal(camera.capture().pixels, raw + 100)  # the refusal used no image
+
+
+def test_opencv_camera_cuts_a_window_out_of_its_frame(tmp_path: Path) -> None:
+    video = tmp_path / "run.avi"
+    write_video(video, [(0, 0, 0)])
+    camera = OpenCVCamera(str(video), pixel_size_mm=K_MM)
+    frame = camera.capture(Window(0, 0, 4, 3, camera.shape))
+    assert frame.pixels.shape == (3, 4) and frame.pixels[0, 0] == 255  # the marker
+    assert frame.window == Window(0, 0, 4, 3, (12, 16))
+    camera.close()

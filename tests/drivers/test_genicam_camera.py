@@ -14,6 +14,8 @@ import genicam
 import numpy as np
 import pytest
 from harvesters.core import Harvester
+from hypothesis import given
+from hypothesis import strategies as st
 
 from rotcal.drivers.cameras import ImageOrientation
 from rotcal.drivers.genicam_camera import (
@@ -21,11 +23,12 @@ from rotcal.drivers.genicam_camera import (
     GenICamCamera,
     GenICamSettings,
     configure_features,
+    device_span,
     grey_pixels,
     new_harvester,
     producer_files,
 )
-from rotcal.machine import Camera, MachineError
+from rotcal.machine import Camera, MachineError, Window
 
 VIKY = Path(genicam.__file__).parent / "viky.cti"
 K_MM = 1.15e-3
@@ -494,3 +497,78 @@ def test_a_file_that_is_no_producer_offers_no_device(tmp_path: Path) -> None:
     with pytest.raises(MachineError, match="no device found; devices found: none") as caught:
         GenICamCamera(GenICamSettings(cti=bogus, pixel_size_mm=K_MM))
     assert ".cti is the camera vendor's producer" in caught.value.hint
+
+
+# ---- windows (issue 20): OffsetX, OffsetY, Width, Height per capture --------------------------
+
+
+def _device_size(camera: GenICamCamera) -> tuple[int, int]:
+    node_map = camera._acquirer.remote_device.node_map  # what the device was set to
+    return int(node_map.Width.value), int(node_map.Height.value)
+
+
+def test_a_window_is_read_as_the_device_s_width_and_height_then_the_whole_frame_again(
+        open_camera: Callable[..., GenICamCamera]) -> None:
+    """viky has Width and Height (100..800 px, steps of 1) and no offsets: a window from the
+    first column and row is read as it is; the next whole frame sets the whole size back."""
+    camera = open_camera(colour_rule="luma")
+    window = Window(0, 0, 240, 130, camera.shape)
+    frame = camera.capture(window)
+    assert frame.window == window and frame.pixels.shape == (130, 240)
+    assert _device_size(camera) == (240, 130)
+    assert set(np.unique(frame.pixels).tolist()) <= {RED_LUMA, WHITE}
+    whole = camera.capture()
+    assert whole.window is None and whole.pixels.shape == (400, 400)
+    assert _device_size(camera) == (400, 400)
+
+
+def test_a_window_the_device_cannot_offset_is_cut_out_of_what_it_reads(
+        open_camera: Callable[..., GenICamCamera]) -> None:
+    """No OffsetX, OffsetY on viky: the device reads from its first column and row to the
+    window's far edges, and the window is cut out of that; its minimum width (100 px) holds
+    for a narrower window."""
+    camera = open_camera(colour_rule="luma")
+    frame = camera.capture(Window(150, 60, 50, 40, camera.shape))
+    assert frame.pixels.shape == (40, 50)
+    assert _device_size(camera) == (200, 100)
+    with pytest.raises(MachineError, match=r"cannot read a window of a 800 x 800 px sensor"):
+        camera.capture(Window(0, 0, 10, 10, (800, 800)))
+
+
+def test_a_window_of_a_turned_camera_is_the_raw_window_turned(
+        open_camera: Callable[..., GenICamCamera]) -> None:
+    """u along +Z, v along −Y: the frame is the raw image transposed, its rows flipped. The
+    frame's bottom 120 rows are the raw first 120 columns, its first 200 columns the raw
+    first 200 rows: the device reads 120 px wide, 200 high, from its first pixel."""
+    camera = open_camera(colour_rule="luma", orientation=ImageOrientation("+Z", "-Y"))
+    frame = camera.capture(Window(0, 280, 200, 120, camera.shape))
+    assert frame.pixels.shape == (120, 200)
+    assert _device_size(camera) == (120, 200)
+
+
+@given(st.integers(0, 40), st.integers(1, 40), st.integers(0, 3), st.integers(1, 16),
+       st.integers(1, 16), st.booleans())
+def test_a_device_span_holds_the_window_in_the_device_s_steps(
+        start: int, length: int, first_steps: int, offset_step: int, size_step: int,
+        has_offset: bool) -> None:
+    """Within a configured span [first, end) that holds [start, stop), on the offset's and
+    size's grids (both from 0; a size of at least its step), the least span holding
+    [start, stop); or, where none fits, the configured span itself."""
+    first = first_steps * offset_step
+    start, stop = first + start, first + start + length
+    end = first + 80 + 8 * offset_step * size_step
+    offset = (0, offset_step) if has_offset else None
+    begin, size = device_span(start, stop, (first, end), offset, (size_step, size_step))
+    assert first <= begin <= start and stop <= begin + size <= end
+    if (begin, size) != (first, end - first):
+        assert size % size_step == 0 and (not has_offset or begin % offset_step == 0)
+        assert size - size_step < stop - begin  # the least that holds it
+        assert not has_offset or begin + offset_step > start
+    if not has_offset:
+        assert begin == first
+
+
+def test_a_device_span_past_the_frame_is_the_frame() -> None:
+    # width steps of 16 from 16: [1000, 1030) needs 32 px from 992, past the end 1010
+    assert device_span(1000, 1030, (0, 1010), (0, 16), (16, 16)) == (0, 1010)
+    assert device_span(100, 130, (0, 2048), (0, 16), (16, 16)) == (96, 48)

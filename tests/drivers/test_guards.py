@@ -1,6 +1,6 @@
 """The guards between program and drivers: the followers that keep the virtual world where
-the real parts stand (the limiting guards are tested through composed machines, in
-test_compose.py)."""
+the real parts stand, the camera that stamps its frames with the readings (the limiting
+guards are tested through composed machines, in test_compose.py)."""
 
 from __future__ import annotations
 
@@ -10,10 +10,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rotcal.drivers.guards import FollowingAxes
+from rotcal.drivers.config import CameraSection
+from rotcal.drivers.guards import FollowingAxes, StampedCamera
 from rotcal.drivers.virtual import EXAMPLE_SCENE, VirtualMachine, parse_scene
 from rotcal.drivers.virtual.axes import VirtualAxes
-from rotcal.machine import MachineError
+from rotcal.machine import MachineError, Window
 
 SCENE = parse_scene(EXAMPLE_SCENE, "example")
 TOLERANCE_MM = 0.002
@@ -85,3 +86,15 @@ def test_locks_and_limits_are_the_real_axes() -> None:
         following.move_to({"Y": 20.0})
     following.unlock("Y")
     assert following.limits("Z") == real.limits("Z")
+
+
+def test_a_stamped_camera_reads_the_window_asked_and_stamps_it() -> None:
+    """The camera under it reads the window (issue 20); the frame carries the readings."""
+    vm = VirtualMachine(SCENE, decimation=16)
+    camera = StampedCamera(vm.camera, vm.axes, vm.table, CameraSection())
+    vm.axes.move_to({"X": 150.0, "Y": 120.0})
+    window = Window(8, 4, 32, 16, camera.shape)
+    frame = camera.capture(window)
+    assert frame.window == window and frame.pixels.shape == (16, 32)
+    assert frame.readings_mm == {n: vm.axes.read(n) for n in "XYZ"}
+    assert frame.table_deg == vm.table.read_angle()

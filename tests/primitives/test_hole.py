@@ -12,7 +12,7 @@ from rotcal.loader import load_program
 from rotcal.syntax import parse
 from rotcal.unparse import unparse
 from tests.fakes import FakeMachine, FakeVision
-from tests.helpers import journal, run_text, write
+from tests.helpers import journal, result_json, run_text, write
 
 
 @pytest.mark.parametrize("text", [
@@ -72,3 +72,20 @@ def test_a_hole_before_any_capture_aborts_at_its_line(tmp_path: Path) -> None:
     outcome, _ = run_text(tmp_path, "h = hole\n")
     assert outcome.exit_code == 3 and outcome.error is not None
     assert outcome.error["line"] == 1 and "before 'hole'" in outcome.error["message"]
+
+
+def test_a_hole_on_a_window_s_frame_is_offset_from_the_sensor_s_centre(tmp_path: Path) -> None:
+    """A window's frame (issue 20): the start `near` and the offsets are from the sensor's
+    centre, given in the frame's own pixels."""
+    vision = FakeVision()
+    outcome, _ = run_text(tmp_path, """\
+capture in region(16 px, 8 px, 56 px, 40 px)
+h = hole near 2 px, -1 px
+u = h.u
+report u
+""", FakeMachine(), vision)
+    assert outcome.status == "completed", outcome.error
+    centre = (31.5 - 16, 23.5 - 8)
+    assert vision.centres == [centre]
+    assert vision.holes_asked[0][3] == (centre[0] + 2, centre[1] - 1)
+    assert result_json(tmp_path)["values"]["u"]["value"] == 2.5  # the fake's rim, from it

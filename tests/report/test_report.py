@@ -345,3 +345,26 @@ report holes
     assert "namediameterpositionaxis_angle" in values  # the inner table's header row
     assert "H10.50000\u2009mm(0.00000, 0.00000, 0.00000)\u2009mm30.00000\u2009deg" in values
     assert "H10.50100\u2009mm(1.00000, 0.00000, 0.00000)\u2009mm" in values
+
+
+def test_an_edge_on_a_window_s_capture_is_drawn_where_the_window_holds_it(
+        tmp_path: Path) -> None:
+    """The edge's offset is the whole sensor's (issue 20); the figure places it in the
+    saved window by the window its capture event records, and finds it again there."""
+    image = edge_image((96, 128), offset_px=-4.2, angle_deg=0.5, blur_sigma_px=1.2,
+                       dtype=np.uint16)
+    camera = FakeMachine(shape=image.shape, frame_pixels=image, frame_bits=16)
+    outcome, _ = run_text(tmp_path, "capture in region(8 px, 16 px, 88 px, 80 px)\n"
+                                    "e = edge vertical\nreport e\n", machine=camera,
+                          vision=rotcal.vision)
+    assert outcome.exit_code == 0, outcome.error
+    run = tmp_path / "run"
+    caption, points = _edge_caption_and_points(run)
+    assert "Measured again within 40 px of the recorded line" in caption and points >= 20
+    assert "of 80 × 64 px" in caption and "blue cross: the sensor's centre" in caption
+    journal_path = run / "journal.jsonl"  # without the window, the line lands 16 px off
+    events = [json.loads(line) for line in journal_path.read_text().splitlines()]
+    journal_path.write_text("".join(json.dumps({k: v for k, v in e.items() if k != "window"})
+                                    + "\n" for e in events))
+    caption, points = _edge_caption_and_points(run)
+    assert "not the recorded offset" in caption and points == 0

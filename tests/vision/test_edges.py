@@ -275,3 +275,24 @@ def test_bad_input_is_a_vision_error(image: np.ndarray, kwargs: dict[str, object
     orientation = kwargs.pop("orientation", "vertical")
     with pytest.raises(VisionError, match=message):
         measure_edge(image, orientation, **kwargs)  # type: ignore[arg-type]
+
+
+@given(orientation=st.sampled_from(["vertical", "horizontal"]), angle_deg=st.floats(-3.0, 3.0),
+       u0=st.integers(0, 120), v0=st.integers(0, 90), seed=st.integers(0, 2**16))
+def test_an_edge_in_a_window_is_measured_from_the_whole_image_s_centre(
+        orientation: str, angle_deg: float, u0: int, v0: int, seed: int) -> None:
+    """A window of the image (issue 20), given the whole image's centre in its own pixels,
+    gives the whole image's offset and angle: the same line, to float rounding."""
+    image = edge_image(SHAPE, offset_px=4.3, angle_deg=angle_deg, blur_sigma_px=1.2,
+                       orientation=orientation,  # type: ignore[arg-type]
+                       dtype=np.uint16, rng=np.random.default_rng(seed))
+    whole = measure_edge(image, orientation)  # type: ignore[arg-type]
+    rows, columns = SHAPE
+    part = image[v0:v0 + 150, u0:u0 + 200]
+    centre = ((columns - 1) / 2 - u0, (rows - 1) / 2 - v0)
+    found = measure_edge(part, orientation, centre=centre)  # type: ignore[arg-type]
+    line = measure_edge(image, orientation,  # type: ignore[arg-type]
+                        region=Region(u0, v0, u0 + 200, v0 + 150))
+    assert found.offset_px == pytest.approx(line.offset_px, abs=1e-9)
+    assert found.angle_deg == pytest.approx(line.angle_deg, abs=1e-9)
+    assert found.offset_px == pytest.approx(whole.offset_px, abs=0.05)

@@ -271,3 +271,17 @@ def test_the_hole_is_a_frozen_result() -> None:
     assert isinstance(hole, Hole)
     with pytest.raises(AttributeError):
         hole.diameter_px = 1.0  # type: ignore[misc]
+
+
+def test_a_hole_in_a_window_is_offset_from_the_whole_image_s_centre() -> None:
+    """Given the whole image's centre in a window's pixels (issue 20), the offsets are the
+    whole image's; positions stay in the window's own pixels."""
+    image = hole_image((160, 200), centre_uv=(110.3, 70.6), diameter_px=50.0,
+                       blur_sigma_px=1.0, polarity="dark", rng=np.random.default_rng(5))
+    whole = find_hole(image, full_scale_level=TWELVE_BIT)
+    part = find_hole(image[20:140, 40:190], full_scale_level=TWELVE_BIT,
+                     centre=((200 - 1) / 2 - 40, (160 - 1) / 2 - 20))
+    assert part.offset_u_px == pytest.approx(whole.offset_u_px, abs=1e-6)
+    assert part.offset_v_px == pytest.approx(whole.offset_v_px, abs=1e-6)
+    assert part.centre_u_px == pytest.approx(whole.centre_u_px - 40, abs=1e-6)
+    assert part.diameter_px == pytest.approx(whole.diameter_px, abs=1e-6)

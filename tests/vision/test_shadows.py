@@ -100,3 +100,13 @@ def test_a_float_image_is_judged_against_its_own_maximum() -> None:
 def test_a_region_outside_the_image_is_an_error() -> None:
     with pytest.raises(VisionError, match="outside"):
         measure_shadow(np.zeros(SHAPE), region=Region(0, 0, 400, 10))
+
+
+def test_a_window_s_centroid_is_from_the_whole_image_s_centre_when_given() -> None:
+    """A window of the image (issue 20), given the whole image's centre in its pixels: the
+    centroid as the region of the whole image gives it."""
+    image = _bars([(MIDDLE_U + 20, MIDDLE_U + 60)], 2.0, seed=1)
+    rows, columns = SHAPE
+    part = measure_shadow(image[50:200, 100:320],
+                          centre=((columns - 1) / 2 - 100, (rows - 1) / 2 - 50))
+    assert part == measure_shadow(image, region=Region(100, 50, 320, 200))

@@ -87,11 +87,14 @@ def test_full_resolution_is_the_paper_sensor() -> None:
     assert vm.camera.pixel_size_mm == 1.15e-3
 
 
-def test_capture_advances_the_clock_by_exposure_and_transfer() -> None:
+def test_capture_advances_the_clock_by_exposure_and_the_sensor_s_readout() -> None:
+    """A whole frame: 5 ms exposure, then 1536 + 46 rows of 5.98 µs (the IMX252 at 12 bits),
+    longer than the link's 8 ms (docs/virtual-machine.md, "Frame time"); the decimated
+    sensor stands for the whole one."""
     vm = machine(scene_text())
     start = vm.clock_s()
     vm.camera.capture()
-    assert math.isclose(vm.clock_s() - start, 0.005 + 0.008)
+    assert math.isclose(vm.clock_s() - start, 0.005 + (1536 + 46) * 5.98e-6)
 
 
 def public_values(obj: Any, depth: int = 0) -> list[Any]:
