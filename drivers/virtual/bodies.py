@@ -93,10 +93,11 @@ class Body(Protocol):
 
 
 def within_reach(poly: pg.Polygon, view: View, blur: Blur) -> pg.Polygon:
-    """The part of a polygon whose light can reach the sensor through the widest blur."""
+    """The part of a polygon whose light can reach the sensor through the widest blur: the
+    whole sensor's, also when only a window of it is rendered (View.sensor_box_px)."""
     reach = blur_radius_px(blur.max_sigma_mm / view.pixel_mm) + 2.0
-    return pg.clip_rect(poly, -reach, -reach, view.width_px - 1 + reach,
-                        view.height_px - 1 + reach)
+    u_min, v_min, u_max, v_max = view.sensor_box_px
+    return pg.clip_rect(poly, u_min - reach, v_min - reach, u_max + reach, v_max + reach)
 
 
 def _roi_grid(roi: Roi) -> tuple[Vec, Vec]:

@@ -129,11 +129,11 @@ class VirtualCamera:
 
     def _radiance(self, window: Window) -> npt.NDArray[np.float32]:
         """The noise-free image of `window`, fractions of full well: the whole frame's
-        pixels there, rendered with the principal point at the sensor's centre."""
+        pixels there (the View's principal point and what it shows are the sensor's)."""
         o = self._optics
         x, y, z = self._axes._true_position_mm()
         view = View((float(x), float(y), float(z)), o.true_pixel_mm, o.roll_rad,
-                    window.width, window.height, principal_px=window.centre_px)
+                    window.width, window.height, (window.u0, window.v0), window.sensor)
         bodies = self._world.bodies(self._table._true_angle_deg())
         return render(bodies, view, o.blur, self._lighting)
 

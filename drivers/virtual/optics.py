@@ -101,24 +101,35 @@ def gaussian_kernel(sigma_px: float) -> npt.NDArray[np.float32]:
 class View:
     """Where the camera is (true focal point, mm) and how the plane maps to pixels.
 
-    `width_px` × `height_px` is the image rendered: the whole sensor, or a window of it.
-    The principal point (where the optical axis meets the image) is the image centre, or
-    `principal_px` for a window: the sensor's centre in the window's pixels, so that the
-    window's pixels are the whole frame's there."""
+    `width_px` × `height_px` is the image rendered: the whole sensor, or a window of it
+    (`window`: u0, v0 of a sensor of `sensor_px` = (rows, columns)). The principal point
+    (where the optical axis meets the image) is the sensor's centre, in the window's pixels
+    for a window, so the window's pixels are the whole frame's there; and what the bodies
+    show (`sensor_box_px`: which parts of them the sensor can see, their blur levels) is
+    chosen over the whole sensor, never the window alone, or a curved face's blur levels
+    would follow the window (10 µm of focus on measure_holes' blade, before)."""
 
     focus_mm: tuple[float, float, float]
     pixel_mm: float  # true object-side pixel size
     roll_rad: float
     width_px: int
     height_px: int
-    principal_px: tuple[float, float] | None = None
+    window: tuple[int, int] = (0, 0)
+    sensor_px: tuple[int, int] | None = None  # (rows, columns); None: the image's own
 
     @property
     def centre_px(self) -> tuple[float, float]:
-        """The principal point (u, v), px."""
-        if self.principal_px is not None:
-            return self.principal_px
-        return ((self.width_px - 1) / 2.0, (self.height_px - 1) / 2.0)
+        """The principal point (u, v), px: the sensor's centre in the image's pixels."""
+        rows, columns = self.sensor_px or (self.height_px, self.width_px)
+        return ((columns - 1) / 2.0 - self.window[0], (rows - 1) / 2.0 - self.window[1])
+
+    @property
+    def sensor_box_px(self) -> tuple[float, float, float, float]:
+        """(u_min, v_min, u_max, v_max): the whole sensor's pixel centres, in the image's
+        pixels."""
+        rows, columns = self.sensor_px or (self.height_px, self.width_px)
+        u0, v0 = self.window
+        return (-u0, -v0, columns - 1 - u0, rows - 1 - v0)
 
     def to_px(self, y: npt.ArrayLike, z: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Image-plane points (y, z) in mm → (..., 2) pixel coordinates (u, v)."""

@@ -4,18 +4,20 @@ frame's there, and takes the time its rows take."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rotcal.drivers.virtual import VirtualMachine
+from rotcal.drivers.virtual import VirtualMachine, load_scene
 from rotcal.machine import MachineError, Window
 from tests.drivers.virtual.scenes import PAPER_ORIGIN, machine, scene_text
 from tests.strategies import windows_in
 
 DECIMATION = 8  # 256 × 192 px: fast, and the same field of view
+SCENES = Path(__file__).resolve().parents[3] / "programs" / "scenes"
 
 
 def _at_front_face(vm: VirtualMachine, defocus_mm: float) -> None:
@@ -48,6 +50,22 @@ def test_a_window_is_the_whole_frame_s_crop(
     radiance = quiet.camera._radiance(window)
     full = quiet.camera._radiance(Window.full(sensor))
     assert np.abs(radiance - full[v0:v0 + height, u0:u0 + width]).max() <= 2e-6
+
+
+@pytest.mark.parametrize("defocus_mm", [0.0, -0.1, -0.25])
+def test_a_window_of_a_curved_drilled_face_is_the_whole_frame_s_crop(defocus_mm: float) -> None:
+    """measure_holes' blade where its focus band above the Ø1.2 mm hole H3 lies (in focus
+    at X 202.652 mm): the tube's and the bore's blur levels are chosen over what the whole
+    sensor sees, not the window, so the band is the whole frame's crop (chosen over the
+    window, the band differed by 6e-4 and 1.2e-3 of full well 0.1 and 0.25 mm from focus,
+    and its focus curve peaked 7-11 µm off at full resolution)."""
+    vm = VirtualMachine(load_scene(SCENES / "measure_holes.toml"), decimation=DECIMATION)
+    vm.table.rotate_to(70.00122913045558)
+    vm.axes.move_to({"X": 202.652 + defocus_mm, "Y": 279.237, "Z": 1.7195})
+    sensor = vm.camera.shape
+    full = vm.camera._radiance(Window.full(sensor))
+    band = vm.camera._radiance(Window(111, 0, 34, 23, sensor))
+    assert np.abs(band - full[0:23, 111:145]).max() <= 2e-6
 
 
 def test_a_window_far_from_focus_is_the_crop_within_the_coarse_blur_s_error(
