@@ -189,8 +189,16 @@ class RecordError(OSError):
     """A file of the run record could not be written (a full disk, a removed folder)."""
 
 
+KEPT_FRAMES_BYTES = 128 * 2**20
+"""At most this many bytes of saved images' pixels a record keeps in memory (`frames`), for
+the run's report: it need not decode what the run has just encoded (0.05–0.1 s a full
+frame). The images saved beyond it the report reads from their files."""
+
+
 class RunRecord:
-    """Everything a run leaves behind, in `out_dir`."""
+    """Everything a run leaves behind, in `out_dir`; and, for the report written at the
+    run's end, the pixels of the images it saved (`frames`, by their name in the record,
+    up to KEPT_FRAMES_BYTES: the same pixels as their lossless files)."""
 
     def __init__(self, out_dir: Path, provenance: Mapping[str, Any]) -> None:
         self.out_dir = out_dir
@@ -202,6 +210,8 @@ class RunRecord:
         self.calibration: dict[str, Any] | None = None
         self.budgets: list[dict[str, Any]] = []
         self.images = 0
+        self.frames: dict[str, npt.NDArray[np.integer[Any]]] = {}
+        self._kept_bytes = 0
         self.started = time.time()
         self._journal = open(self.out_dir / "journal.jsonl", "w", encoding="utf-8")  # noqa: SIM115
 
@@ -234,6 +244,9 @@ class RunRecord:
                                                                         bit_depth))
         except OSError as exc:
             raise RecordError(f"cannot write {self.out_dir / relative}: {exc}") from None
+        if pixels.ndim == 2 and self._kept_bytes + pixels.nbytes <= KEPT_FRAMES_BYTES:
+            self.frames[relative] = pixels.copy()  # a copy: what the file holds, whatever
+            self._kept_bytes += pixels.nbytes  # the caller does with its array later
         return relative
 
     def report(self, name: str, value: Value, description: str | None = None,

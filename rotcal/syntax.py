@@ -13,11 +13,14 @@ only when that loop meets an error, so every message is lark's as before.
 from __future__ import annotations
 
 import gc
+import hashlib
 import math
+import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from functools import cache, partial
 from importlib import resources
+from pathlib import Path
 from typing import Any, NoReturn
 
 import lark
@@ -69,15 +72,34 @@ def _parser() -> lark.Lark:
     """The language's grammar (grammar/mprog.lark) with the machine expressions' rules
     (rotcal.primitives), and the tree builder with their callbacks."""
     language = resources.files("rotcal").joinpath("grammar/mprog.lark").read_text("utf-8")
+    grammar = language + primitives.grammar()
     return lark.Lark(
-        language + primitives.grammar(),
+        grammar,
         parser="lalr",
         lexer="contextual",
         strict=True,
         maybe_placeholders=True,
         keep_all_tokens=True,
         transformer=_with_primitives(_ToAst()),
+        cache=_grammar_cache(grammar),
     )
+
+
+def _grammar_cache(grammar: str) -> str | bool:
+    """Where lark keeps its analysis of the grammar between commands (lark's `cache`; it
+    checks the file against the grammar, its options and its own version, and analyses
+    afresh where they differ): a file named by the grammar's hash in the user's cache folder,
+    $XDG_CACHE_HOME/rotcal or ~/.cache/rotcal, made private. False (no cache) where that
+    folder cannot be made. For start-up time: the analysis takes 0.3–0.5 s of every command
+    that parses a program, reading it back 0.04 s."""
+    home = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    folder = Path(home) / "rotcal"
+    try:
+        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    except OSError:
+        return False
+    digest = hashlib.sha256(f"{grammar}\0{lark.__version__}".encode()).hexdigest()[:16]
+    return str(folder / f"grammar-{digest}.lark")
 
 
 def _with_primitives(builder: _ToAst) -> _ToAst:

@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import contextlib
+import os
+import stat
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from rotcal import ast
+from rotcal import ast, syntax
 from rotcal.diagnostics import RotcalSyntaxError
 from rotcal.primitives.seek import Seek
 from rotcal.syntax import MAX_NESTING, parse, parse_expression
@@ -199,3 +204,38 @@ def test_a_record_literal_may_repeat_a_field_for_the_checker_to_refuse() -> None
 ])
 def test_a_malformed_record_literal_is_a_syntax_error(text: str, message: str) -> None:
     assert _error(text).splitlines()[0] == message
+
+
+def _parse_in_a_process(cache_home: Path, text: str) -> str:
+    """The unparsed program a fresh `python` parses `text` to, its cache folder `cache_home`."""
+    code = ("import sys; from rotcal.syntax import parse; from rotcal.unparse import unparse; "
+            "sys.stdout.write(unparse(parse(sys.stdin.read())))")
+    done = subprocess.run([sys.executable, "-c", code], input=text, capture_output=True,
+                          text=True, check=True,
+                          env={**os.environ, "XDG_CACHE_HOME": str(cache_home)})
+    assert done.stderr == ""
+    return done.stdout
+
+
+def test_the_grammar_analysis_is_kept_between_processes_and_a_bad_copy_is_made_afresh(
+        tmp_path: Path) -> None:
+    """lark's analysis of the grammar is cached in the user's cache folder (start-up
+    time; every other process of the tests reads it back); one finding it damaged analyses
+    afresh and writes it again."""
+    first = _parse_in_a_process(tmp_path, EXAMPLE)
+    (kept,) = (tmp_path / "rotcal").glob("grammar-*.lark")
+    assert stat.S_IMODE((tmp_path / "rotcal").stat().st_mode) == 0o700
+    assert first == unparse(parse(EXAMPLE))
+    kept.write_bytes(kept.read_bytes()[:200])  # cut short, as a write broken off would
+    assert _parse_in_a_process(tmp_path, EXAMPLE) == first
+    assert kept.stat().st_size > 200
+
+
+def test_no_grammar_cache_where_its_folder_cannot_be_made(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    (tmp_path / "a file").write_text("", encoding="utf-8")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "a file"))
+    assert syntax._grammar_cache("grammar") is False
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    named = {syntax._grammar_cache(text) for text in ("one grammar", "another")}
+    assert len(named) == 2 and all(str(name).startswith(str(tmp_path / "rotcal")) for name in named)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from collections.abc import Sequence
 
 from rotcal.shutdown import (
     Interrupted,
@@ -21,13 +22,19 @@ from rotcal.shutdown import (
 SUBCOMMANDS = ("check", "run", "report", "edge", "hole", "focus", "sim", "camera")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The parser for `argv` (default: the process's arguments). Where they start with a
+    subcommand's name only that subcommand is registered, its module alone imported: for
+    start-up time, `rotcal run` does without the `sim` servers', the cameras' and the
+    Modbus client's modules. Otherwise (`rotcal`, `rotcal --help`, a misspelt command)
+    every subcommand is, so that help and errors list them all."""
     parser = argparse.ArgumentParser(
         prog="rotcal",
         description="Calibrate and run a four-axis vision CMM from measurement programs.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name in SUBCOMMANDS:
+    first = next(iter(sys.argv[1:] if argv is None else argv), None)
+    for name in (first,) if first in SUBCOMMANDS else SUBCOMMANDS:
         try:
             module = importlib.import_module(f"rotcal.cli.{name}")
         except ModuleNotFoundError as exc:
@@ -60,7 +67,7 @@ def _command(argv: list[str] | None) -> int:
     process says so and exits 130, never with a traceback."""
     command = "rotcal"
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser(argv).parse_args(argv)
         command = f"rotcal {args.command}"
         status: int = args.func(args)
     except (Interrupted, KeyboardInterrupt) as exc:

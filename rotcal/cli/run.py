@@ -157,7 +157,7 @@ def run_program(args: argparse.Namespace) -> int:
     if progress is not None:
         progress.done()
     try:
-        write_report(out)
+        write_report(out, record.frames)
     except (ReportError, OSError) as exc:
         print(f"rotcal run: warning: no report ({exc}); 'rotcal report {out}' retries",
               file=sys.stderr)

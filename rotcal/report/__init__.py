@@ -10,7 +10,11 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
+
+import numpy.typing as npt
 
 from rotcal.report.circles import circle_figures
 from rotcal.report.edge_images import Images, edge_figures, other_images
@@ -35,8 +39,8 @@ __all__ = ["ReportError", "RunData", "build_report", "load_run", "write_report"]
 REPORT_NAME = "report.html"
 
 
-def build_report(run: RunData) -> str:
-    """The report's HTML for a loaded run record."""
+def build_report(run: RunData, frames: Mapping[str, npt.NDArray[Any]] | None = None) -> str:
+    """The report's HTML for a loaded run record; `frames` as `write_report` takes them."""
     body: list[tuple[str, str, str]] = []  # (anchor, navigation label, html)
     body.append(("values", "Values", values_section(run)))
     unreported = unreported_section(run)
@@ -55,7 +59,7 @@ def build_report(run: RunData) -> str:
     budgets = budgets_section(run)
     if budgets:
         body.append(("budgets", "Budgets", budgets))
-    images = Images(run)
+    images = Images(run, frames)
     edges = "".join(edge_figures(run, images)) + other_images(run, images)
     if edges:
         body.append(("edges", "Images", section("edges", "Edges and images", edges)))
@@ -84,12 +88,17 @@ def build_report(run: RunData) -> str:
                     "".join(html for _, _, html in body), footer)
 
 
-def write_report(run_dir: Path) -> Path:
+def write_report(run_dir: Path, frames: Mapping[str, npt.NDArray[Any]] | None = None) -> Path:
     """Write `run_dir/report.html` from the record in `run_dir`; return its path.
+
+    `frames`: pixels of saved images already in memory, by their name in the record
+    (`images/capture_0001.png`), the same pixels as those files (`RunRecord.frames`, at
+    the end of the run that saved them); the report takes them instead of decoding the
+    files again. The report is the same with or without them.
 
     Raises ReportError when the record has no readable result.json.
     """
-    html = build_report(load_run(run_dir))
+    html = build_report(load_run(run_dir), frames)
     path = run_dir / REPORT_NAME
     fd, tmp = tempfile.mkstemp(dir=run_dir, prefix=f".{REPORT_NAME}.", suffix=".tmp")
     try:

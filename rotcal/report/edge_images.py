@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import base64
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -162,11 +163,13 @@ def _remeasure(image: npt.NDArray[Any], event: dict[str, Any], recorded: EdgeLin
 
 class Images:
     """The run's saved captures, each decoded once however many edges were measured on it
-    (decoding a full-size 16-bit PNG, ~0.1 s, is most of a report's time)."""
+    (decoding a full-size 16-bit PNG, ~0.1 s, is most of a report's time), or not at all
+    when the run that saved them hands their pixels over (`frames`, by name)."""
 
-    def __init__(self, run: RunData) -> None:
+    def __init__(self, run: RunData,
+                 frames: Mapping[str, npt.NDArray[Any]] | None = None) -> None:
         self.run = run
-        self.decoded: dict[str, npt.NDArray[Any] | VisionError] = {}
+        self.decoded: dict[str, npt.NDArray[Any] | VisionError] = dict(frames or {})
         self.previews: dict[tuple[str, int], tuple[str, int, int]] = {}
         self.frame_bits = run.frame_bit_depths()
 

@@ -26,7 +26,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import least_squares
 
 from rotcal.vision.types import FocusError
 
@@ -78,20 +77,175 @@ def _check_curve(x: FloatArray, m: FloatArray, min_peak_ratio: float) -> int:
     return top
 
 
-def _model(x: FloatArray, x0: float, w: float, p: float) -> FloatArray:
-    """The shape (1 + ((x − x0)/w)²)^−p of (F1)."""
-    shape: FloatArray = (1.0 + ((x - x0) / w) ** 2) ** (-p)
-    return shape
+@dataclass(frozen=True)
+class _Curve:
+    """The samples a fit of (F1) sees: scaled positions `u`, each residual's weight, the
+    weighted measures, and the unit vector along the weights (B's column of the design)."""
+
+    u: FloatArray
+    weights: FloatArray
+    target: FloatArray
+    floor_column: FloatArray
+
+    @classmethod
+    def of(cls, u: FloatArray, measures: FloatArray, weights: FloatArray) -> _Curve:
+        return cls(u, weights, measures * weights, weights / math.sqrt(float(weights @ weights)))
 
 
-def _solve_linear(
-    shape: FloatArray, m: FloatArray, weights: FloatArray
-) -> tuple[float, float, FloatArray]:
-    """A, B of (F1) for a given shape, weighted least squares; and the weighted residuals."""
-    design = np.column_stack([shape, np.ones_like(shape)]) * weights[:, None]
-    (a, b), *_ = np.linalg.lstsq(design, m * weights, rcond=None)
-    residual: FloatArray = (a * shape + b - m) * weights
-    return float(a), float(b), residual
+@dataclass(frozen=True)
+class _Trials:
+    """(F1) at K parameter sets (x0, log w, log p) at once, A and B solved for each: half
+    the sum of the squared weighted residuals, the residuals, A, and the residuals'
+    Jacobian in (x0, log w, log p) with A and B held at their solution, projected off the
+    design's columns (Kaufman's variable projection: the cost's gradient is exact, its
+    Gauss-Newton matrix nearly so). Shapes (K, 3), (K,), (K, n), (K,), (K, n, 3)."""
+
+    params: FloatArray
+    cost: FloatArray
+    residual: FloatArray
+    a: FloatArray
+    jacobian: FloatArray
+
+    def where(self, mask: npt.NDArray[np.bool_], other: _Trials) -> _Trials:
+        """`other`'s trials where `mask`, these elsewhere."""
+        return _Trials(*(np.where(mask.reshape((-1,) + (1,) * (mine.ndim - 1)), theirs, mine)
+                         for mine, theirs in zip(self.fields(), other.fields(), strict=True)))
+
+    def fields(self) -> tuple[FloatArray, ...]:
+        return self.params, self.cost, self.residual, self.a, self.jacobian
+
+
+def _trials(curve: _Curve, params: FloatArray) -> _Trials:
+    """A and B by a two-column Gram-Schmidt (stable where the shape is nearly constant over
+    the samples, as a wide trial peak makes it), for every row of `params` at once."""
+    width_power = np.exp(params[:, 1:])
+    w, p = width_power[:, :1], width_power[:, 1:]
+    t = (curve.u - params[:, :1]) / w
+    q = 1.0 + t * t
+    shape = q ** (-p)
+    e1 = curve.floor_column
+    column = curve.weights * shape
+    v = column - (column @ e1)[:, None] * e1
+    vv = np.einsum("kn,kn->k", v, v)
+    usable = vv > 0
+    vv_or_one = np.where(usable, vv, 1.0)
+    a = usable * (v @ curve.target) / vv_or_one
+    residual = a[:, None] * v + float(curve.target @ e1) * e1 - curve.target
+    slope = 2.0 * p * shape / q  # −2 ∂shape/∂q
+    weighted = np.empty((*shape.shape, 3))
+    weighted[:, :, 0] = slope * t / w
+    weighted[:, :, 1] = slope * t * t
+    weighted[:, :, 2] = -p * np.log(q) * shape
+    weighted *= curve.weights[:, None]
+    weighted -= e1[:, None] * np.einsum("n,kni->ki", e1, weighted)[:, None, :]
+    weighted -= v[:, :, None] * (np.einsum("kn,kni->ki", v, weighted) / vv_or_one[:, None])[
+        :, None, :]
+    cost = 0.5 * np.einsum("kn,kn->k", residual, residual)
+    return _Trials(params, cost, residual, a, a[:, None, None] * weighted)
+
+
+MAX_ITERATIONS = 200
+"""Trust-region steps before a start counts as not converged."""
+_STEP_TOLERANCE = 1e-10  # relative step in the scaled parameters that ends a start
+_COST_TOLERANCE = 1e-14  # relative fall of the cost that ends it
+_SECULAR_ITERATIONS = 8  # Newton steps on the trust region's secular equation, at most
+_RELATIVE_EIGENVALUE_FLOOR = 1e-15  # the least eigenvalue a step divides by, of the largest
+_TINY = 1e-300  # and of any
+
+
+def _lengths(rows: FloatArray) -> FloatArray:
+    """The Euclidean length of each row."""
+    lengths: FloatArray = np.sqrt(np.einsum("ki,ki->k", rows, rows))
+    return lengths
+
+
+def _trust_region_steps(normal: FloatArray, gradient: FloatArray, radius: FloatArray
+                        ) -> tuple[FloatArray, FloatArray]:
+    """The steps δ minimising gᵀδ + ½ δᵀNδ with |δ| ≤ radius, one per row: the Gauss-Newton
+    step where it fits, else −(N + λI)⁻¹g with λ from Newton's method on the secular
+    equation 1/|δ(λ)| = 1/radius (Moré and Sorensen), in N's eigenvectors. And the fall of
+    the cost the Gauss-Newton step itself promises, ½ gᵀN⁻¹g."""
+    values, vectors = np.linalg.eigh(normal)
+    floor = _RELATIVE_EIGENVALUE_FLOOR * values[:, -1:] + _TINY  # eigh sorts them up
+    along = np.einsum("kji,kj->ki", vectors, gradient)
+    promised = 0.5 * np.einsum("ki,ki->k", along, along / np.maximum(values, floor))
+    shift = np.zeros(radius.shape)
+    for _ in range(_SECULAR_ITERATIONS):
+        denominator = np.maximum(values + shift[:, None], floor)
+        scaled = along / denominator
+        norm_squared = np.einsum("ki,ki->k", scaled, scaled)
+        outside = norm_squared > (radius * (1.0 + 1e-3)) ** 2
+        if not np.any(outside):
+            break
+        norm = np.sqrt(norm_squared)
+        slope = np.einsum("ki,ki->k", scaled, scaled / denominator)
+        shift = np.where(outside, shift + (norm / radius - 1.0) * norm_squared
+                         / np.where(outside, slope, 1.0), shift)
+    step: FloatArray = -np.einsum("kij,kj->ki", vectors, scaled)
+    return step, promised
+
+
+def _into_bounds(params: FloatArray, step: FloatArray, lower: FloatArray, upper: FloatArray
+                 ) -> FloatArray:
+    """`params` + `step`, the step shortened to the first bound it crosses: clipping it
+    coordinate by coordinate instead would leave the floor of a valley that runs across the
+    bounds (w and p together, towards a Gaussian-like peak). A row that would not move at all
+    so (at a bound its step leaves, though its gradient points inside) is clipped."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        room = np.where(step > 0, (upper - params) / step,
+                        np.where(step < 0, (lower - params) / step, np.inf))
+    fraction = np.minimum(1.0, np.min(room, axis=1))
+    fraction = np.where(fraction > 0, fraction, 1.0)
+    shortened: FloatArray = np.clip(params + fraction[:, None] * step, lower, upper)
+    return shortened
+
+
+def _least_squares(
+    curve: _Curve, starts: FloatArray, lower: FloatArray, upper: FloatArray
+) -> tuple[_Trials, npt.NDArray[np.bool_]]:
+    """The bounded least-squares minimum of (F1)'s cost from each row of `starts`, all
+    iterated together, and whether each was reached: a trust-region Gauss-Newton method
+    whose first radius is the start's own length, as scipy's `trf` takes it, so that a start
+    walks into the nearest valley rather than leaping. A parameter at a bound its gradient
+    pushes against is held there; the others take the step, shortened to the bounds."""
+    best = _trials(curve, np.clip(starts, lower, upper))
+    count = starts.shape[0]
+    radius = _lengths(best.params)
+    radius[radius == 0] = 1.0
+    done = np.zeros(count, dtype=bool)
+    identity = np.eye(starts.shape[1])
+    for _ in range(MAX_ITERATIONS):
+        gradient = np.einsum("kni,kn->ki", best.jacobian, best.residual)
+        free = ~(((best.params <= lower) & (gradient > 0))
+                 | ((best.params >= upper) & (gradient < 0)))
+        done |= ~np.any(free, axis=1)
+        if np.all(done):
+            return best, done
+        pair = free[:, :, None] & free[:, None, :]
+        normal = np.where(pair, np.einsum("kni,knj->kij", best.jacobian, best.jacobian), 0.0)
+        gradient = np.where(free, gradient, 0.0)
+        held = np.where(pair, 0.0, identity * ~free[:, None, :])  # 1 on a held diagonal
+        step, promised = _trust_region_steps(normal + held, gradient, radius)
+        done |= promised <= _COST_TOLERANCE * best.cost  # at the minimum, but for rounding
+        candidate = _into_bounds(best.params, step, lower, upper)
+        moved = np.where(done[:, None], 0.0, candidate - best.params)
+        length = _lengths(moved)
+        small = length <= _STEP_TOLERANCE * (1.0 + _lengths(best.params))
+        trial = _trials(curve, candidate)
+        predicted = (-np.einsum("ki,ki->k", gradient, moved)
+                     - 0.5 * np.einsum("ki,kij,kj->k", moved, normal, moved))
+        fall = best.cost - trial.cost
+        accept = ~done & (fall > 0) & (predicted > 0)
+        gain = fall / np.where(predicted > 0, predicted, 1.0)
+        radius = np.where(~done & ((gain < 0.25) | ~accept), 0.25 * length,
+                          np.where(accept & (gain > 0.75) & (length >= 0.95 * radius),
+                                   2.0 * radius, radius))
+        best = best.where(accept, trial)
+        # done, too: a negligible step, or one whose gain, or promise, is only rounding
+        rounding = _COST_TOLERANCE * best.cost
+        idle = (predicted > 0) & (predicted <= rounding)
+        done |= small | ((accept | idle) & (fall <= rounding))
+    return best, done
 
 
 def _gaussian_vertex(x: FloatArray, m: FloatArray, top: int) -> tuple[float, float]:
@@ -139,37 +293,26 @@ def fit_focus_peak(
     scale = max(math.sqrt(float(np.sum(lift * (xs - x[top]) ** 2) / np.sum(lift))), 1e-9)
     u = (xs - x[top]) / scale
     weights = 1.0 / ms
-
-    def residuals(params: FloatArray) -> FloatArray:
-        x0, log_w, log_p = params
-        return _solve_linear(_model(u, x0, math.exp(log_w), math.exp(log_p)), ms, weights)[2]
-
+    curve = _Curve.of(u, ms, weights)
     # A few starts over the shape exponent p (a wide, soft peak and a narrow, Gaussian-like
     # one can fit a short stretch of curve about equally); the best cost wins.
     lower = np.array([u[0], math.log(0.05), math.log(0.3)])
     upper = np.array([u[-1], math.log(50.0), math.log(30.0)])
     x0_start = min(max((guess_x0 - x[top]) / scale, u[0] + 1e-9), u[-1] - 1e-9)
-    fits = [
-        least_squares(
-            residuals,
-            np.array([x0_start, math.log(math.sqrt(p0)), math.log(p0)]),
-            bounds=(lower, upper),
-            method="trf",
-            max_nfev=400,
-        )
-        for p0 in (1.0, 3.0, 10.0)
-    ]
-    fit = min(fits, key=lambda f: float(f.cost))
-    x0 = float(fit.x[0]) * scale + float(x[top])
-    w, p = math.exp(float(fit.x[1])), math.exp(float(fit.x[2]))
-    a, _, _ = _solve_linear(_model(u, fit.x[0], w, p), ms, weights)
+    starts = np.array([[x0_start, math.log(math.sqrt(p0)), math.log(p0)]
+                       for p0 in (1.0, 3.0, 10.0)])
+    fits, converged = _least_squares(curve, starts, lower, upper)
+    best = int(np.argmin(fits.cost))
+    x0 = float(fits.params[best, 0]) * scale + float(x[top])
+    w, p = math.exp(float(fits.params[best, 1])), math.exp(float(fits.params[best, 2]))
+    a, cost = float(fits.a[best]), float(fits.cost[best])
     # The fitted top must lie among the samples it was fitted to.
-    if not (fit.success and a > 0 and xs[0] < x0 < xs[-1]):
+    if not (converged[best] and a > 0 and xs[0] < x0 < xs[-1]):
         raise FocusError(_FLAT + " (the focus curve's model finds no peak among the samples)")
     # Flat: the peak explains little more of the samples' scatter than a constant does.
     constant = float(np.sum(weights) / np.sum(weights**2))
     scatter = float(np.sum(((ms - constant) * weights) ** 2))
-    explained = 1.0 - 2.0 * float(fit.cost) / scatter if scatter > 0 else 0.0
+    explained = 1.0 - 2.0 * cost / scatter if scatter > 0 else 0.0
     if explained < MIN_EXPLAINED:
         raise FocusError(_FLAT + f" (a peak explains only {explained:.0%} of the scatter)")
     half_height = w * scale * math.sqrt(2.0 ** (1.0 / p) - 1.0)

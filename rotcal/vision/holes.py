@@ -37,7 +37,6 @@ from typing import Any
 import cv2
 import numpy as np
 import numpy.typing as npt
-from scipy import ndimage, optimize, stats
 
 from rotcal.vision.images import as_grey_2d, crop, full_scale, image_centre, scale_words
 from rotcal.vision.types import (
@@ -216,6 +215,8 @@ def _geometric(model: str, start: FloatArray, u: FloatArray, v: FloatArray) -> F
     jacobian = _ellipse_jacobian if model == "ellipse" else _circle_jacobian
     if u.size <= start.size:
         return start
+    from scipy import optimize  # imported only when a hole is measured: start-up time
+
     fit = optimize.least_squares(residuals, start, jac=jacobian, args=(u, v), method="lm",
                                  xtol=1e-10, ftol=1e-10)
     result: FloatArray = fit.x
@@ -337,8 +338,10 @@ def _circle_or_ellipse(ellipse: _Fit, u: FloatArray, v: FloatArray) -> _Fit:
     if independent <= 6 or rss_e <= 0:
         significant = rss_c > rss_e
     else:
+        from scipy.special import fdtrc  # the F distribution's tail; imported only here
+
         f = (rss_c - rss_e) / 2 / (rss_e / (n - 5)) * independent / n
-        significant = bool(stats.f.sf(f, 2, independent - 5) < ELLIPSE_SIGNIFICANCE)
+        significant = bool(fdtrc(2, independent - 5, f) < ELLIPSE_SIGNIFICANCE)
     if significant and 2 * (e.a - e.b) >= MIN_AXES_DIFFERENCE_PX:
         return ellipse
     return circle
@@ -355,6 +358,8 @@ class _Rays:
     def sample(self, patch: npt.NDArray[np.float32], radii: FloatArray) -> FloatArray:
         """Bilinear samples at `radii` (rays × samples, or samples for all rays); NaN
         outside the patch."""
+        from scipy import ndimage  # imported only when a hole is measured: start-up time
+
         r = radii if radii.ndim == 2 else np.broadcast_to(radii, (self.theta.size, radii.size))
         u = self.u0 + r * np.cos(self.theta)[:, None]
         v = self.v0 + r * np.sin(self.theta)[:, None]

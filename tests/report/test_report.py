@@ -368,3 +368,23 @@ def test_an_edge_on_a_window_s_capture_is_drawn_where_the_window_holds_it(
                                     + "\n" for e in events))
     caption, points = _edge_caption_and_points(run)
     assert "not the recorded offset" in caption and points == 0
+
+
+def test_the_run_s_report_from_its_frames_in_memory_is_the_one_its_files_make(
+        calibration_run: Path, tmp_path: Path) -> None:
+    """`rotcal run` hands the report the pixels it saved (no decoding them again): its
+    report.html is the one the record's files make, and the frames handed over are used
+    in place of the files."""
+    written = (calibration_run / "report.html").read_text(encoding="utf-8")
+    assert build_report(load_run(calibration_run)) == written
+    copy = tmp_path / "run"
+    shutil.copytree(calibration_run, copy)
+    names = sorted(f"images/{p.name}" for p in (copy / "images").glob("*.png"))
+    assert names
+    frames = {name: read_grey(copy / name) for name in names}
+    for name in names:
+        (copy / name).write_bytes(b"")  # undecodable: only the frames can show them
+    shown = build_report(load_run(copy), frames)
+    assert shown.count("data:image/jpeg") == written.count("data:image/jpeg") > 0
+    assert "image missing" not in shown
+    assert "image missing" in build_report(load_run(copy))

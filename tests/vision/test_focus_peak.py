@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import re
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -10,6 +13,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from rotcal.vision import FocusError, fit_focus_peak, focus_peak
+
+_CURVES = json.loads((Path(__file__).parent / "focus_curves.json").read_text("utf-8"))["curves"]
 
 
 def _curve(x: np.ndarray, x0: float, w: float, p: float, floor: float) -> np.ndarray:
@@ -92,3 +97,22 @@ def test_a_curve_of_noise_alone_is_rarely_taken_for_a_peak() -> None:
         except FocusError as exc:
             assert re.search(r"flat|end of the range", str(exc)), str(exc)
     assert accepted <= 2
+
+
+@pytest.mark.parametrize("curve", _CURVES, ids=lambda c: c["source"].split(",")[0])
+def test_the_fit_finds_the_peaks_scipy_least_squares_found(curve: dict[str, Any]) -> None:
+    """Curves of the shipped programs on the virtual machine, of the synthetic focus stage
+    and of the tests above, each with the peak scipy.optimize.least_squares (the fit before
+    issue 20) found for it (focus_curves.json says how). Its minimum is ours: the position
+    within 1e-6 µm, the half width within 1e-4 of itself. With its settings as they were,
+    least_squares stopped short along the valley towards a Gaussian-like peak (p at its bound
+    30): there its half width was up to 12 % off, its position still within 0.01 µm."""
+    if "error" in curve:
+        with pytest.raises(FocusError):
+            fit_focus_peak(curve["positions_mm"], curve["measures"])
+        return
+    found = fit_focus_peak(curve["positions_mm"], curve["measures"])
+    assert found.model == curve["model"]
+    assert found.position_mm == pytest.approx(curve["position_mm"], abs=1e-9)
+    assert found.half_width_mm == pytest.approx(curve["half_width_mm"], rel=1e-4)
+    assert found.position_mm == pytest.approx(curve["position_mm_as_before"], abs=1e-5)
