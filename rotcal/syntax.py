@@ -90,13 +90,12 @@ def _grammar_cache(grammar: str) -> str | bool:
     checks the file against the grammar, its options and its own version, and analyses
     afresh where they differ): a file named by the grammar's hash in the user's cache folder,
     $XDG_CACHE_HOME/rotcal or ~/.cache/rotcal, made private. False (no cache) where that
-    folder cannot be made. For start-up time: the analysis takes 0.3–0.5 s of every command
-    that parses a program, reading it back 0.04 s."""
-    home = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    folder = Path(home) / "rotcal"
+    folder cannot be made or there is no home folder. For start-up time: the analysis
+    takes 0.3–0.5 s of every command that parses a program, reading it back 0.04 s."""
     try:
+        folder = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "rotcal"
         folder.mkdir(mode=0o700, parents=True, exist_ok=True)
-    except OSError:
+    except (OSError, RuntimeError):  # RuntimeError: no home folder to be found
         return False
     digest = hashlib.sha256(f"{grammar}\0{lark.__version__}".encode()).hexdigest()[:16]
     return str(folder / f"grammar-{digest}.lark")
