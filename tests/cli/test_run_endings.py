@@ -222,10 +222,10 @@ def test_an_interrupt_while_the_report_is_written_keeps_the_runs_own_exit(
 
     real = report.write_report
 
-    def interrupted_report(out: Path) -> Any:
+    def interrupted_report(out: Path, frames: Any = None) -> Any:
         os.kill(os.getpid(), signal.SIGINT)
         time.sleep(0.05)
-        return real(out)
+        return real(out, frames)
 
     monkeypatch.setattr(run_command, "write_report", interrupted_report)
     code, out, store = _run_in_process(tmp_path)
