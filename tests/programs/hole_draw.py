@@ -99,7 +99,7 @@ PART_NAME = "part"
 def fine_band_max_diameter_mm(decimation: int) -> float:
     """The largest nominal hole measure_holes.mprog still focuses on its band for, on a
     sensor decimated `decimation` times (1.51 mm at full resolution, 1.42 mm at 2×):
-    above it the program falls back to the whole frame, whose depth it says is biased."""
+    above it the program keeps its coarse focus, on a strip of columns the frame's height."""
     k = _CAMERA.pixel_size * decimation
     return 2.0 * (FIELD_HALF_HEIGHT_MM - FINE_BAND_ROWS * k - RIM_GAP_MM)
 

@@ -29,9 +29,10 @@ import math
 from pathlib import Path
 
 import pytest
-from hypothesis import Phase, given, settings
+from hypothesis import Phase, example, given, settings
 
 from tests.programs.hole_draw import (
+    DrawnHole,
     HoleOptions,
     HoleScene,
     fine_band_max_diameter_mm,
@@ -40,6 +41,7 @@ from tests.programs.hole_draw import (
     measured_holes,
     run_hole_scene,
 )
+from tests.programs.scene_draw import BlockScene
 
 DECIMATION, CALIBRATION_DECIMATION = 2, 4
 EXAMPLES, HOLES = 3, 3
@@ -66,9 +68,53 @@ ANGLE_DEG = 1.0
 """|error| bound on the axis angle of holes seen 10° or more from their drill: the program's
 own tolerance (the smoke runs: 0.03–0.21°)."""
 
+TURNED_PLATE = HoleScene(
+    seed=12866,
+    block=BlockScene(seed=1853, origin_mm=(206.10159276072568, 278.5, -10.22205254949209),
+                     direction=(0.0, 0.0, 1.0), thickness_mm=15.5244369, width_mm=48.8688,
+                     height_mm=25.0, position_mm=(0.5080542357355093, 0.0), yaw_deg=0.0),
+    kind="plate", size_mm=(2.09, 28.901, 39.219), cavity_mm=0.0,
+    position_mm=(2.493023096663283, -1.1271075297150834), yaw_deg=-33.9366,
+    holes=(
+        DrawnHole(name="H1", diameter_mm=1.39,
+                  entry_mm=(-1.0918759848520678, -4.582809016224106, 4.9),
+                  direction=(0.45098537791335064, -0.8925313377738354, 0.0),
+                  true_diameter_mm=1.38539,
+                  true_entry_mm=(-1.045, -4.845206010084176, 4.917925022065556),
+                  true_direction=(0.875135617456666, -0.48384274827739343,
+                                  -0.005817731354993834),
+                  depth_mm=None, kind="round", lean_deg=29.256477633279193,
+                  elevation_deg=0.0),
+        DrawnHole(name="H2", diameter_mm=0.99,
+                  entry_mm=(6.151389438247691, 2.4377740546804363, 15.483393288286818),
+                  direction=(-0.48129750973681834, 0.8765573039574407, 0.0),
+                  true_diameter_mm=0.99,
+                  true_entry_mm=(1.045, 5.0211930818670645, 15.497356999557029),
+                  true_direction=(-0.887065672335459, 0.4616333414921726,
+                                  0.003025059802953614),
+                  depth_mm=None, kind="round", lean_deg=27.29322124399998,
+                  elevation_deg=0.0),
+        DrawnHole(name="H3", diameter_mm=0.83,
+                  entry_mm=(-3.449738315840525, -8.086841150513958, 26.066786576573634),
+                  direction=(0.8296558334944607, -0.5582751991165393, 0.0),
+                  true_diameter_mm=0.83977,
+                  true_entry_mm=(-1.045, -9.063333631452624, 26.075256753254244),
+                  true_direction=(0.9999758079409945, 0.0038128119067840642,
+                                  -0.005817731354993834),
+                  depth_mm=None, kind="along", lean_deg=0.0, elevation_deg=0.0)))
+"""A drawn scene that once aborted (hypothesis, a clean clone's CI run): a plate's face
+turned 29.3° to the view at H1. Across the whole frame (2.36 mm wide at 2×) that face spans
+±0.66 mm of depth, so the whole frame's focus curve (scanned in 50 µm steps) was a plateau,
+within 6 % of its top from −0.35 to +0.30 mm of the nominal, dipping 5 % at the nominal
+where the rim stands, its highest points at −0.25 and +0.25 mm: the coarse focus, then on
+the whole frame within ±0.3 mm, "peaked at the lower end". On the program's strip of
+columns ±0.3 mm through the hole's centre the curve peaks at the nominal's step, 1.8× the
+plateau's height (the true entry: 12 µm nearer the camera)."""
+
 
 @settings(max_examples=EXAMPLES, phases=[Phase.explicit, Phase.reuse, Phase.generate])
 @given(scene=hole_scenes(OPTIONS))
+@example(scene=TURNED_PLATE)
 def test_drawn_holes_land_in_the_table_frame_where_they_truly_are(
         scene: HoleScene, tmp_path_factory: pytest.TempPathFactory) -> None:
     work: Path = tmp_path_factory.mktemp("holes")
