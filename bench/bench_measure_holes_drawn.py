@@ -16,10 +16,11 @@ measurement's own.
 Failures are counted, never dropped: a scene whose calibration fails counts all its holes as
 not measured, an aborted run the holes it did not reach. Per-hole figures go to RAW_FILE.
 
-Full run: `python -m bench.run bench_measure_holes_drawn` (SCENES at full resolution: hours
-today, at 25–30 s of CPU a hole). A smoke run, which prints its tables and writes nothing
-but the --raw file it is given: `python -m bench.bench_measure_holes_drawn --scenes 2
---decimation 2` (5 min 50 s wall, 3 min 31 s CPU on 2 shared cores).
+Full run: `python -m bench.run bench_measure_holes_drawn`: SCENES on a 2× decimated sensor,
+calibration and holes (about 1 h on 2 cores; at full resolution, 25–30 s of CPU a hole,
+it would take some 3 h, `--decimation 1`). A smoke run, which prints its tables and writes
+nothing but the --raw file it is given: `python -m bench.bench_measure_holes_drawn --scenes
+2` (5 min 50 s wall, 3 min 31 s CPU on 2 shared cores).
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ from tests.programs.hole_draw import (
 from tests.programs.scene_draw import Run
 
 SCENES = 50
-DECIMATION = 1
+DECIMATION = 2  # a 2x decimated sensor (module docstring: full resolution takes hours)
 HOLES = 8
 MAX_TILT_DEG = 0.05  # the odd scenes' (bench/drawn_runs.py's tilt)
 COMPOUND_SHARE = 0.25
