@@ -10,6 +10,7 @@ circular cylinders (pins, the table itself).
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -61,6 +62,38 @@ class Material:
 
 
 Shader = Callable[[Roi], Image]  # a new array over the ROI (the renderer works on it in place)
+_KEPT_FIELDS = 64  # a blade, its bores and their rims, the table
+_KEPT_FIELD_BYTES = 400 << 20  # and the oldest go first past this (a full-resolution
+# blade's field is about 60 MB)
+
+
+class FieldCache:
+    """A camera's last few surface fields that keep while the focal point moves along
+    the line of sight: per-pixel geometry and shade computed from rays that start on a
+    fixed plane (not at the focal point), so that only their depth relative to the focus
+    changes in a focus scan. A field is keyed by everything it follows from (the body's
+    shape and material, the view's plane, the pixels it covers), so a move across the
+    line of sight or a turn of the table makes it afresh."""
+
+    def __init__(self) -> None:
+        self._held: OrderedDict[Hashable, tuple[Any, int]] = OrderedDict()
+
+    def field(self, key: Hashable, make: Callable[[], tuple[npt.NDArray[Any], ...]]
+              ) -> tuple[npt.NDArray[Any], ...]:
+        """The field of `key` (read-only arrays), made by `make` when not held."""
+        held = self._held.get(key)
+        if held is None:
+            arrays = make()
+            for a in arrays:
+                a.flags.writeable = False
+            held = self._held[key] = (arrays, sum(a.nbytes for a in arrays))
+            while len(self._held) > 1 and (
+                    len(self._held) > _KEPT_FIELDS
+                    or sum(n for _, n in self._held.values()) > _KEPT_FIELD_BYTES):
+                self._held.popitem(last=False)
+        self._held.move_to_end(key)
+        out: tuple[npt.NDArray[Any], ...] = held[0]
+        return out
 
 
 @dataclass(frozen=True)
@@ -76,6 +109,10 @@ class Patch:
     # moves along the line of sight: the renderer may keep the patch's layer from one
     # capture to the next (render.LayerCache). None: made afresh each time.
     key: Hashable | None = None
+    # coverage · (L − B) over an ROI inside the polygon's box, when the body keeps it for
+    # every level alike (a bore's mouth): the renderer then only weights it, unless
+    # something hides the patch. None: the renderer makes it from the polygon.
+    unweighted: Shader | None = None
 
 
 class Body(Protocol):
@@ -88,11 +125,12 @@ class Body(Protocol):
         """x (mm) where the ray through a pixel point first meets the body, or None."""
         ...
 
-    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon
-                ) -> list[Patch]:
+    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon,
+                fields: FieldCache | None = None) -> list[Patch]:
         """The visible surface in patches; `visible` is the part of the body's silhouette
         within reach of the image (`within_reach`), which the renderer has already (a
-        cylinder's silhouette costs a hull of its rims)."""
+        cylinder's silhouette costs a hull of its rims); `fields` keeps what does not
+        change in a focus scan (None: all made afresh)."""
         ...
 
 
@@ -142,7 +180,8 @@ def _strip(poly: pg.Polygon, gradient: Vec, lo: float, hi: float) -> pg.Polygon:
 def blended_patches(whole: pg.Polygon, levels: list[float], focus_x: float, shade: Shader,
                     defocus: Callable[[Roi], Vec],
                     support: Callable[[float, float], list[pg.Polygon]],
-                    share: Shader | None = None, key: Hashable | None = None) -> list[Patch]:
+                    share: Shader | None = None, key: Hashable | None = None,
+                    unweighted: Shader | None = None) -> list[Patch]:
     """Patches of a surface whose defocus varies: one per blur level, with hat weights.
 
     Level i is blurred as at `levels[i]` and weighted by the hat that is 1 there and falls
@@ -153,9 +192,11 @@ def blended_patches(whole: pg.Polygon, levels: list[float], focus_x: float, shad
     this surface (1) rather than to another surface of the same body (0). `key`, if given,
     is what `shade` and `share` follow from (`Patch.key`); the single level of a surface
     within one step of focus carries it (blended levels' weights move with the focus).
+    `unweighted`, if given, is `Patch.unweighted` of every level.
     """
     if len(levels) == 1:
-        return [Patch(whole, focus_x + levels[0], shade, share, key=key)]
+        return [Patch(whole, focus_x + levels[0], shade, share, key=key,
+                      unweighted=unweighted)]
     out: list[Patch] = []
     for i, level in enumerate(levels):
         lo = levels[i - 1] if i > 0 else -math.inf
@@ -170,7 +211,7 @@ def blended_patches(whole: pg.Polygon, levels: list[float], focus_x: float, shad
                 w *= share(roi)
             return w
 
-        out += [Patch(p, focus_x + level, shade, weight)
+        out += [Patch(p, focus_x + level, shade, weight, unweighted=unweighted)
                 for p in support(lo, hi) if not pg.is_empty(p)]
     return out
 
@@ -242,8 +283,14 @@ class ConvexPolyhedron:
         part = np.argmax(signed, axis=1)
         return signed[np.arange(len(points)), part], part, normals[part]
 
-    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon
-                ) -> list[Patch]:
+    @property
+    def shape_key(self) -> Hashable:
+        """What its shape follows from (its vertices and faces)."""
+        return ("polyhedron", self.vertices.tobytes(), tuple(f.indices for f in self.faces),
+                np.array([f.normal for f in self.faces]).tobytes())
+
+    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon,
+                fields: FieldCache | None = None) -> list[Patch]:
         plane = view.plane_affine()  # (y, z) = plane · (u, v, 1)
         focus_x = view.focus_mm[0]
         out: list[Patch] = []
@@ -430,17 +477,26 @@ class Cylinder:
                                    np.where((part == 2)[:, np.newaxis], -a, -out)))
         return signed[np.arange(len(points)), part], part, normal
 
-    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon
-                ) -> list[Patch]:
+    @property
+    def shape_key(self) -> Hashable:
+        """What its shape follows from."""
+        return ("cylinder", self.base.tobytes(), self.axis.tobytes(), self.radius_mm,
+                self.height_mm, self.cavity_radius_mm)
+
+    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon,
+                fields: FieldCache | None = None) -> list[Patch]:
         """The side, cut into strips along the projected axis by the depth of its front,
         and the cap that faces the camera (if the axis tilts), cut by its plane's depth.
 
         Every pixel is weighted by its own surface's depth (the exact first hit), so a
         tilted pin is sharp at a different x at each height; the strips' bounds allow for
-        the rim's depth changing along the visible length.
+        the rim's depth changing along the visible length. The surface's shade and depth
+        are traced once over the visible box and kept in `fields` (a cache of this view's
+        only when None): a focus scan only moves their defocus.
         """
         if pg.is_empty(visible):
             return []
+        fields = FieldCache() if fields is None else fields
         plane = view.plane_affine()
         focus_x = view.focus_mm[0]
         a, r = self.axis, self.radius_mm
@@ -461,20 +517,22 @@ class Cylinder:
         rho_hi = float(np.abs(rho).max())
         levels = blur.levels(near_lo - math.sqrt(max(r * r - min(rho_lo, r) ** 2, 0.0)),
                              near_hi - math.sqrt(max(r * r - min(rho_hi, r) ** 2, 0.0)))
-        cache: dict[str, tuple[Image, Image, Image]] = {}
         box = bounding_roi(visible)  # every patch's ROI lies inside
+        wx = focus_x - float(self.base[0])
+        m = self.material
+        key = (self.shape_key, self.reference.tobytes(), m.albedo, m.texture_rms,
+               id(m.texture_tile), lighting, plane.tobytes(), box)  # the tile: the world's
 
         def surface(roi: Roi) -> tuple[Image, Image, Image]:
-            """(shade, defocus mm, on the cap), once per view on the visible box, then cut."""
+            """(shade, x of the surface from the base's mm, on the cap), kept over the
+            visible box, cut to the ROI."""
             if not (box.u0 <= roi.u0 and box.v0 <= roi.v0 and roi.u1 <= box.u1
                     and roi.v1 <= box.v1):
-                return self._surface(plane, focus_x, lighting, roi)
-            if "all" not in cache:
-                cache["all"] = self._surface(plane, focus_x, lighting, box)
+                return self._surface(plane, lighting, roi)
+            shade_, x_, cap_ = fields.field(key, lambda: self._surface(plane, lighting, box))
             cut = (slice(roi.v0 - box.v0, roi.v1 - box.v0),
                    slice(roi.u0 - box.u0, roi.u1 - box.u0))
-            shade_, defocus_, cap_ = cache["all"]
-            return shade_[cut], defocus_[cut], cap_[cut]
+            return shade_[cut], x_[cut], cap_[cut]
 
         def rho_of(defocus: float, near: float) -> float:
             """|rho| where the front, its rim at `near`, has a defocus."""
@@ -492,7 +550,9 @@ class Cylinder:
             return surface(roi)[0].copy()
 
         def defocus(roi: Roi) -> Vec:
-            return surface(roi)[1].astype(np.float64)
+            out: Vec = surface(roi)[1].astype(np.float64)
+            out -= wx
+            return out
 
         cap_band = self._cap_band(visible, along, view.pixel_mm)
         if cap_band is None:
@@ -536,9 +596,10 @@ class Cylinder:
         x_of_yz = np.array([-a[1], -a[2], float(a @ centre)]) / a[0]
         return band, x_of_yz
 
-    def _surface(self, plane: Vec, focus_x: float, lighting: Lighting, roi: Roi
-                 ) -> tuple[Image, Image, Image]:
-        """(shade, defocus mm, 1 where the ray meets the cap) at the ROI's pixel centres."""
+    def _surface(self, plane: Vec, lighting: Lighting, roi: Roi) -> tuple[Image, Image, Image]:
+        """(shade, x of the first hit from the base's mm, 1 where the ray meets the cap) at
+        the ROI's pixel centres: rays along +X from the base's x, so that nothing of it
+        follows the focal point's x."""
         u, v = _roi_grid(roi)
         c = self.base
         # offsets from the base, formed in float64 along each axis, then float32 images
@@ -546,7 +607,7 @@ class Cylinder:
               + (plane[0, 1] * v).astype(np.float32))
         wz = ((plane[1, 0] * u + (plane[1, 2] - c[2])).astype(np.float32)
               + (plane[1, 1] * v).astype(np.float32))
-        t, cap, facing, s1, s2 = self._hits(wy, wz, focus_x - float(c[0]))
+        t, cap, facing, s1, s2 = self._hits(wy, wz, 0.0)
         base = lighting.radiance(self.material.albedo, facing)
 
         def sample(tile: Image) -> Image:

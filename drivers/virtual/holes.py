@@ -31,14 +31,16 @@ part). A `Drilled` body is a convex solid (a block, a cylinder) with bores in it
 from __future__ import annotations
 
 import math
+from collections.abc import Hashable
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
 from rotcal.drivers.virtual import polygons as pg
-from rotcal.drivers.virtual.bodies import Body, Lighting, Patch, blended_patches
+from rotcal.drivers.virtual.bodies import Body, FieldCache, Lighting, Patch, blended_patches
 from rotcal.drivers.virtual.coverage import Roi, bounding_roi, coverage
 from rotcal.drivers.virtual.optics import Blur, View
 
@@ -87,6 +89,9 @@ class Solid(Body, Protocol):
                                                       npt.NDArray[np.floating[Any]]]: ...
 
     def surface_part(self, points: Vec) -> tuple[Vec, npt.NDArray[np.intp], Vec]: ...
+
+    @property
+    def shape_key(self) -> Hashable: ...
 
 
 def bore_problem(solid: Solid, bore: Bore, table_up: Vec) -> tuple[str, str] | None:
@@ -170,53 +175,75 @@ class Drilled:
     def first_hit(self, view: View, point_px: Vec) -> float | None:
         return self.solid.first_hit(view, point_px)
 
-    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon
-                ) -> list[Patch]:
-        mouths = [m for b in self.bores for m in self._mouths(b, view)
+    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon,
+                fields: FieldCache | None = None) -> list[Patch]:
+        fields = FieldCache() if fields is None else fields
+        mouths = [m for b in self.bores for m in self._mouths(b, view, fields)
                   if not pg.is_empty(pg.intersect(m.polygon, visible))]
-        out = self.solid.patches(view, blur, lighting, visible)
+        out = self.solid.patches(view, blur, lighting, visible, fields)
         if not mouths:
             return out
         cuts = tuple(m.polygon for m in mouths)
         out = [replace(p, cutouts=p.cutouts + cuts) for p in out]
         for m in mouths:
-            out += _BoreView(self.solid, m, self.albedo, view, lighting).patches(blur)
+            out += _BoreView(self.solid, m, self.albedo, view, lighting, fields).patches(blur)
         return out
 
-    def _mouths(self, bore: Bore, view: View) -> list[Mouth]:
+    def _mouths(self, bore: Bore, view: View, fields: FieldCache) -> list[Mouth]:
         """The bore's mouths that face the camera (their centre is the first surface on
-        the line of sight)."""
+        the line of sight); the rims kept in `fields` (they follow the view's plane, not
+        its focus)."""
         h = bore.direction
         length = float(self.solid.line_span(bore.entry_mm[np.newaxis, :], h)[1][0])
         ends = [(0.0, 0)] if bore.depth_mm is not None else [(0.0, 0), (length, 1)]
-        radius_px = bore.radius_mm / view.pixel_mm
-        n = int(np.clip(math.ceil(math.pi * math.sqrt(radius_px / (2.0 * _RIM_SAG_PX))),
-                        *_RIM_SAMPLES))
-        ring = bore.ring(n)
         out = []
         for axial, side in ends:
             centre = bore.axis_point(axial)[np.newaxis, :]
             first = self.solid.line_span(centre, _EX)[0][0]
             if abs(first) > ON_SURFACE_MM:
                 continue  # the mouth faces away, or the part hides it
-            rim = ring + self.solid.line_span(ring, h)[side][:, None] * h
-            out.append(Mouth(bore, pg.hull(view.to_px(rim[:, 1], rim[:, 2])), axial,
+            key = ("rim", self.solid.shape_key, _bore_key(bore), side, view.pixel_mm,
+                   view.plane_affine().tobytes())
+            rim, = fields.field(key, partial(self._rim, bore, side, view))
+            out.append(Mouth(bore, rim, axial,
                              None if bore.depth_mm is not None else length - axial))
         return out
 
+    def _rim(self, bore: Bore, side: int, view: View) -> tuple[pg.Polygon]:
+        """The rim of the bore's entry (side 0) or exit (1) in pixels (alone in a tuple, a
+        field's form): enough points round
+        it to depart from the curve by under `_RIM_SAG_PX`."""
+        radius_px = bore.radius_mm / view.pixel_mm
+        n = int(np.clip(math.ceil(math.pi * math.sqrt(radius_px / (2.0 * _RIM_SAG_PX))),
+                        *_RIM_SAMPLES))
+        ring = bore.ring(n)
+        h = bore.direction
+        rim = ring + self.solid.line_span(ring, h)[side][:, None] * h
+        return (pg.hull(view.to_px(rim[:, 1], rim[:, 2])),)
+
+
+def _bore_key(bore: Bore) -> Hashable:
+    return (bore.entry_mm.tobytes(), bore.direction.tobytes(), bore.radius_mm, bore.depth_mm)
+
 
 class _BoreView:
-    """What the camera sees through one mouth: shade and defocus, traced per pixel."""
+    """What the camera sees through one mouth: shade and defocus, traced per pixel.
+
+    The lines of sight are traced from the entry's x (not the focal point's), so what they
+    meet keeps in `fields` while the focal point moves along them: a focus scan only moves
+    its defocus."""
 
     def __init__(self, solid: Solid, mouth: Mouth, albedo: float, view: View,
-                 lighting: Lighting) -> None:
+                 lighting: Lighting, fields: FieldCache | None = None) -> None:
         self._solid = solid
         self._mouth = mouth
         self._albedo = albedo
         self._view = view
         self._lighting = lighting
+        self._fields = FieldCache() if fields is None else fields
         self._box = bounding_roi(mouth.polygon)
         self._field: tuple[Image, Vec, npt.NDArray[np.bool_]] | None = None
+        self._unweighted: Image = np.zeros(0, dtype=np.float32)  # with the field
 
     def patches(self, blur: Blur) -> list[Patch]:
         defocus, inside = self.field(self._box)[1:]
@@ -238,32 +265,53 @@ class _BoreView:
 
         return blended_patches(poly, levels, self._view.focus_mm[0],
                                lambda roi: self.field(roi)[0].copy(),
-                               lambda roi: self.field(roi)[1], support)
+                               lambda roi: self.field(roi)[1], support,
+                               unweighted=lambda roi: self._cut(self._unweighted, roi).copy())
 
     def field(self, roi: Roi) -> tuple[Image, Vec, npt.NDArray[np.bool_]]:
         """(radiance, defocus mm, pixel whose sight meets the part) over an ROI inside
         the box."""
         if self._field is None:
-            self._field = self._trace(self._box)
-        b = self._box
-        cut = (slice(roi.v0 - b.v0, roi.v1 - b.v0), slice(roi.u0 - b.u0, roi.u1 - b.u0))
-        shade, defocus, inside = self._field
-        return shade[cut], defocus[cut], inside[cut]
+            self._field = self._focused()
+        return (self._cut(self._field[0], roi), self._cut(self._field[1], roi),
+                self._cut(self._field[2], roi))
 
-    def _trace(self, roi: Roi) -> tuple[Image, Vec, npt.NDArray[np.bool_]]:
+    def _cut(self, a: npt.NDArray[Any], roi: Roi) -> npt.NDArray[Any]:
+        """The part over an ROI inside the box of an array over the box."""
+        b = self._box
+        return a[roi.v0 - b.v0:roi.v1 - b.v0, roi.u0 - b.u0:roi.u1 - b.u0]
+
+    def _focused(self) -> tuple[Image, Vec, npt.NDArray[np.bool_]]:
+        """(radiance, defocus mm, pixel whose sight meets the part) over the box: the
+        traced field, kept, with the focal point's x taken off what each pixel meets."""
+        b, m = self._mouth.bore, self._mouth
+        key = ("bore", self._solid.shape_key, _bore_key(b), m.axial_mm, m.far_axial_mm,
+               self._albedo, self._lighting, self._view.plane_affine().tobytes(), self._box)
+        shade, met_x, traced, inside, self._unweighted = self._fields.field(
+            key, lambda: self._trace(self._box))
+        defocus = np.where(traced, met_x - (self._view.focus_mm[0] - b.entry_mm[0]), 0.0)
+        if inside.any():
+            np.nan_to_num(defocus, copy=False, nan=float(defocus[inside].min()))
+        return shade, defocus, inside
+
+    def _trace(self, roi: Roi) -> tuple[Image, Vec, npt.NDArray[np.bool_],
+                                        npt.NDArray[np.bool_], Image]:
         """Trace k × k lines of sight in each pixel the mouth touches (float32, from the
-        entry point: 0.1 nm over the few mm a hole spans)."""
-        inside = coverage(self._mouth.polygon, roi) > 0.0
-        rows, cols = np.nonzero(inside)
+        entry point: 0.1 nm over the few mm a hole spans): (radiance, x of what each pixel
+        meets from the entry's, NaN where all passes through; pixel traced; pixel whose
+        sight meets the part; the mouth's coverage · (radiance − backlight), what every
+        level of it weights)."""
+        cov = coverage(self._mouth.polygon, roi)
+        traced = cov > 0.0
+        rows, cols = np.nonzero(traced)
         k = int(np.clip(math.isqrt(_SAMPLE_BUDGET // max(rows.size, 1)), 1, _MAX_SUBSAMPLES))
         offsets = (np.arange(k) + 0.5) / k - 0.5
         u = (cols + roi.u0)[:, None, None] + offsets[None, None, :]
         v = (rows + roi.v0)[:, None, None] + offsets[None, :, None]
         plane = self._view.plane_affine()
         entry = self._mouth.bore.entry_mm
-        x0 = self._view.focus_mm[0] - entry[0]
         points = np.empty((rows.size, k, k, 3), dtype=np.float32)
-        points[..., 0] = x0
+        points[..., 0] = 0.0  # the lines start on the entry's x
         points[..., 1] = plane[0, 0] * u + plane[0, 1] * v + (plane[0, 2] - entry[1])
         points[..., 2] = plane[1, 0] * u + plane[1, 1] * v + (plane[1, 2] - entry[2])
         radiance, hit, through = self._sight(points.reshape(-1, 3))
@@ -275,12 +323,13 @@ class _BoreView:
         met = ~through.reshape(-1, k * k)
         count = met.sum(axis=1)
         depth = np.where(met, hit.reshape(-1, k * k), 0.0).sum(axis=1, dtype=np.float64)
-        defocus = np.zeros(roi.shape)
-        defocus[rows, cols] = np.where(count > 0, depth / np.maximum(count, 1) - x0, np.nan)
+        met_x = np.zeros(roi.shape)
+        met_x[rows, cols] = np.where(count > 0, depth / np.maximum(count, 1), np.nan)
+        inside = traced.copy()
         inside[rows[count == 0], cols[count == 0]] = False
-        if inside.any():
-            np.nan_to_num(defocus, copy=False, nan=float(defocus[inside].min()))
-        return shade, defocus, inside
+        unweighted = shade - np.float32(self._lighting.backlight)
+        unweighted *= cov
+        return shade, met_x, traced, inside, unweighted
 
     def _sight(self, points: npt.NDArray[np.float32]
                ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32],

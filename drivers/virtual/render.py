@@ -28,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rotcal.drivers.virtual import polygons as pg
-from rotcal.drivers.virtual.bodies import Body, Lighting, Patch, within_reach
+from rotcal.drivers.virtual.bodies import Body, FieldCache, Lighting, Patch, within_reach
 from rotcal.drivers.virtual.coverage import Roi, bounding_roi, coverage
 from rotcal.drivers.virtual.optics import Blur, View, blur_radius_px, gaussian_kernel
 
@@ -51,6 +51,7 @@ class LayerCache:
 
     def __init__(self) -> None:
         self._held: OrderedDict[Hashable, tuple[Roi, npt.NDArray[np.float32]]] = OrderedDict()
+        self.fields = FieldCache()  # the bodies' traced surfaces (curved faces, bores)
 
     def layer(self, key: Hashable, roi: Roi, whole: Roi,
               make: Callable[[Roi], npt.NDArray[np.float32]]) -> npt.NDArray[np.float32]:
@@ -112,7 +113,8 @@ def render(bodies: list[Body], view: View, blur: Blur, lighting: Lighting,
     for body, sil, visible, hiding in zip(bodies, sils, seen, front, strict=True):
         if pg.is_empty(sil):
             continue
-        for patch in body.patches(view, blur, lighting, visible):
+        for patch in body.patches(view, blur, lighting, visible,
+                                  None if layers is None else layers.fields):
             sigma_px = blur.sigma_mm(patch.depth_mm - view.focus_mm[0]) / view.pixel_mm
             reach = blur_radius_px(sigma_px) + 1.0
             poly = pg.clip_rect(patch.polygon, -reach, -reach, w - 1 + reach, h - 1 + reach)
@@ -123,7 +125,7 @@ def render(bodies: list[Body], view: View, blur: Blur, lighting: Lighting,
                 continue
             roi = _union_roi([bounding_roi(p) for p in pieces])
             if layers is None or patch.key is None:
-                layer = _layer(patch, pieces, roi, lighting.backlight)
+                layer = _layer(patch, pieces, roi, lighting.backlight, bool(hiding))
             else:
                 layer = _kept_layer(layers, patch, hiding, roi, lighting.backlight)
             image = _add_blurred(image, (h, w), lighting.backlight, layer, roi, sigma_px)
@@ -145,22 +147,27 @@ def _kept_layer(layers: LayerCache, patch: Patch, hiding: list[pg.Polygon], roi:
                                            at.v1 - 0.5) for p in whole) if not pg.is_empty(q)]
         if not inside:
             return np.zeros(at.shape, dtype=np.float32)
-        return _layer(patch, inside, at, backlight)
+        return _layer(patch, inside, at, backlight, bool(hiding))
 
     return layers.layer(key, roi, _union_roi([bounding_roi(p) for p in whole]), make)
 
 
-def _layer(patch: Patch, pieces: list[pg.Polygon], roi: Roi, backlight: float
+def _layer(patch: Patch, pieces: list[pg.Polygon], roi: Roi, backlight: float, hidden: bool
            ) -> npt.NDArray[np.float32]:
-    """coverage · weight · (L − B) of the patch's pieces over the ROI."""
-    cov = coverage(pieces[0], roi)
-    for p in pieces[1:]:
-        cov += coverage(p, roi)
-    if patch.cutouts:
-        _cut_out(cov, pieces, patch.cutouts, roi)
-    layer = patch.shade(roi)  # a fresh array: worked on in place
-    layer -= np.float32(backlight)
-    layer *= cov
+    """coverage · weight · (L − B) of the patch's pieces over the ROI; the patch's own
+    coverage · (L − B) when it has one and nothing hides it (the pieces are its polygon,
+    clipped beyond every pixel a blur reads)."""
+    if patch.unweighted is not None and not hidden:
+        layer = patch.unweighted(roi)  # a fresh array: worked on in place
+    else:
+        cov = coverage(pieces[0], roi)
+        for p in pieces[1:]:
+            cov += coverage(p, roi)
+        if patch.cutouts:
+            _cut_out(cov, pieces, patch.cutouts, roi)
+        layer = patch.shade(roi)  # a fresh array: worked on in place
+        layer -= np.float32(backlight)
+        layer *= cov
     if patch.weight is not None:
         layer *= patch.weight(roi)
     return layer

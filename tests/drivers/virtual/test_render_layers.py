@@ -1,21 +1,24 @@
 """Layers the renderer keeps from capture to capture (render.LayerCache): a focus scan
 rasterises and shades a face square to the camera once or twice, not at every capture,
 and renders what a render without kept layers would; a move across the line of sight or
-a turn makes the layer afresh."""
+a turn makes the layer afresh. Likewise the traced fields of curved faces and bores
+(bodies.FieldCache)."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-from rotcal.drivers.virtual import VirtualMachine, render
+from rotcal.drivers.virtual import VirtualMachine, bodies, holes, load_scene, render
 from rotcal.drivers.virtual.bodies import Patch
 from tests.drivers.virtual.scenes import PAPER_ORIGIN, machine, scene_text
 
 FACE_X = float(PAPER_ORIGIN[0] - 10.0)
 EDGE_Y = float(PAPER_ORIGIN[1] + 20.0)
+SCENES = Path(__file__).resolve().parents[3] / "programs" / "scenes"
 
 
 def layers_made(monkeypatch: pytest.MonkeyPatch) -> list[int]:
@@ -67,3 +70,49 @@ def test_a_move_across_the_view_or_a_turn_makes_the_layer_afresh(
     vm.camera.capture()
     assert made[0] == 2
     assert_renders_as_without_kept_layers(vm, monkeypatch)
+
+
+H3_POSE = {"X": 202.652, "Y": 279.237, "Z": 1.7195}  # measure_holes' blade at its hole H3
+H3_TABLE_DEG = 70.00122913045558
+
+
+def fields_traced(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """A counter of the curved surfaces and bores traced (the fields a focus scan keeps)."""
+    made = [0]
+
+    def counted(make: Any) -> Any:
+        def call(*args: Any) -> Any:
+            made[0] += 1
+            return make(*args)
+        return call
+
+    monkeypatch.setattr(bodies.Cylinder, "_surface", counted(bodies.Cylinder._surface))
+    monkeypatch.setattr(holes._BoreView, "_trace", counted(holes._BoreView._trace))
+    return made
+
+
+def test_a_focus_scan_over_the_drilled_blade_traces_it_once_and_renders_as_afresh(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The blade's surface and its bores are traced from fixed planes, so a focus scan
+    keeps them (bodies.FieldCache) and only moves their defocus: every frame is the one a
+    render without kept layers or fields makes, bit for bit; a move across the line of
+    sight traces them afresh."""
+    vm = VirtualMachine(load_scene(SCENES / "measure_holes.toml"), decimation=8)
+    vm.table.rotate_to(H3_TABLE_DEG)
+    vm.axes.move_to(H3_POSE)
+    made = fields_traced(monkeypatch)
+    vm.camera._radiance()
+    first = made[0]
+    assert first >= 2  # the blade and the bore of H3 at least
+    for dx in (-0.25, -0.1, 0.0, 0.05, 1.0):
+        vm.axes.move_to({"X": H3_POSE["X"] + dx})
+        before = made[0]
+        kept = vm.camera._radiance()
+        assert made[0] == before  # nothing traced again
+        with monkeypatch.context() as patch:
+            patch.setattr(vm.camera, "_layers", None)
+            assert np.array_equal(kept, vm.camera._radiance())
+    before = made[0]
+    vm.axes.move_to({"Y": H3_POSE["Y"] + 0.0005})
+    vm.camera._radiance()
+    assert made[0] == before + first
