@@ -201,12 +201,15 @@ def blended_patches(whole: pg.Polygon, levels: list[float], focus_x: float, shad
     for i, level in enumerate(levels):
         lo = levels[i - 1] if i > 0 else -math.inf
         hi = levels[i + 1] if i + 1 < len(levels) else math.inf
+        # the hat over its own level and its neighbours only: np.interp gives the same
+        # values as over every level (0 beyond them, its ends held), and searches fewer
+        near = slice(max(i - 1, 0), i + 2)
         hat = np.zeros(len(levels))
         hat[i] = 1.0
 
-        def weight(roi: Roi, hat: Vec = hat) -> Image:
+        def weight(roi: Roi, xp: list[float] = levels[near], fp: Vec = hat[near]) -> Image:
             d = np.broadcast_to(defocus(roi), roi.shape)
-            w = np.interp(d.ravel(), levels, hat).astype(np.float32).reshape(roi.shape)
+            w = np.interp(d.ravel(), xp, fp).astype(np.float32).reshape(roi.shape)
             if share is not None:
                 w *= share(roi)
             return w

@@ -50,10 +50,18 @@ def clip_halfplane(poly: Polygon, normal: tuple[float, float], offset: float) ->
 
 
 def clip_rect(poly: Polygon, u0: float, v0: float, u1: float, v1: float) -> Polygon:
-    """The part of a convex polygon inside the rectangle u0 ≤ u ≤ u1, v0 ≤ v ≤ v1."""
-    for normal, offset in (((1.0, 0.0), u1), ((-1.0, 0.0), -u0),
-                           ((0.0, 1.0), v1), ((0.0, -1.0), -v0)):
-        poly = clip_halfplane(poly, normal, offset)
+    """The part of a convex polygon inside the rectangle u0 ≤ u ≤ u1, v0 ≤ v ≤ v1.
+
+    A side the polygon lies within is skipped (its clip would keep the polygon as it is),
+    after a test of one pass over one coordinate rather than the clip's test."""
+    if len(poly) and poly[:, 0].max() > u1:
+        poly = clip_halfplane(poly, (1.0, 0.0), u1)
+    if len(poly) and poly[:, 0].min() < u0:
+        poly = clip_halfplane(poly, (-1.0, 0.0), -u0)
+    if len(poly) and poly[:, 1].max() > v1:
+        poly = clip_halfplane(poly, (0.0, 1.0), v1)
+    if len(poly) and poly[:, 1].min() < v0:
+        poly = clip_halfplane(poly, (0.0, -1.0), -v0)
     return poly
 
 
