@@ -31,6 +31,10 @@ _HALF_GRID_TEXELS = 1.5  # texture sampled on a half grid when a pixel spans ≤
 _GRAZING = 0.02  # a face turned further than this (cos) shows its texture foreshortened
 # ≥ 50×, far below a pixel: it is rendered at its mean brightness, over coarser blur levels
 _GRAZING_STRIDE = 8
+BLOCK_PX = 1 << 14
+"""Rays traced at a time (a curved face's pixels, a bore's lines of sight): their few
+dozen temporaries stay in the processor's cache, which a whole field's would not (4x
+faster on a bore's 180 000 rays, measured)."""
 
 
 @dataclass(frozen=True)
@@ -177,22 +181,41 @@ def _strip(poly: pg.Polygon, gradient: Vec, lo: float, hi: float) -> pg.Polygon:
     return poly
 
 
+Hat = Callable[[list[float], Vec], Shader]
+"""A level's weight over an ROI, given its hat's knots (the level and its neighbours, mm
+of defocus) and the hat's values there."""
+
+
+def interpolated(defocus: Callable[[Roi], Vec], share: Shader | None = None) -> Hat:
+    """The hat at `defocus(roi)`, the surface's defocus (mm) at the ROI's pixels, times
+    `share(roi)` if given (the pixels that belong to this surface, 1, rather than to another
+    surface of the same body, 0)."""
+    def hat(xp: list[float], fp: Vec) -> Shader:
+        def weight(roi: Roi) -> Image:
+            d = np.broadcast_to(defocus(roi), roi.shape)
+            w = np.interp(d.ravel(), xp, fp).astype(np.float32).reshape(roi.shape)
+            if share is not None:
+                w *= share(roi)
+            return w
+        return weight
+    return hat
+
+
 def blended_patches(whole: pg.Polygon, levels: list[float], focus_x: float, shade: Shader,
-                    defocus: Callable[[Roi], Vec],
-                    support: Callable[[float, float], list[pg.Polygon]],
+                    hat: Hat, support: Callable[[float, float], list[pg.Polygon]],
                     share: Shader | None = None, key: Hashable | None = None,
                     unweighted: Shader | None = None) -> list[Patch]:
     """Patches of a surface whose defocus varies: one per blur level, with hat weights.
 
     Level i is blurred as at `levels[i]` and weighted by the hat that is 1 there and falls
     to 0 at its neighbours, so the weights add up to 1 everywhere on the surface and no
-    seam shows between levels. `defocus(roi)` is the surface's defocus (mm) at the ROI's
-    pixels, `support(lo, hi)` the convex pieces of it whose defocus lies in lo..hi (more is
-    harmless: the weight is 0 there), and `share(roi)`, if given, the pixels that belong to
-    this surface (1) rather than to another surface of the same body (0). `key`, if given,
-    is what `shade` and `share` follow from (`Patch.key`); the single level of a surface
-    within one step of focus carries it (blended levels' weights move with the focus).
-    `unweighted`, if given, is `Patch.unweighted` of every level.
+    seam shows between levels. `hat` gives a level's weight (`interpolated`: np.interp of
+    the surface's defocus), `support(lo, hi)` the convex pieces of the surface whose
+    defocus lies in lo..hi (more is harmless: the weight is 0 there), and `share(roi)`, if
+    given, the weight of a single level (the pixels that belong to this surface). `key`, if
+    given, is what `shade` and `share` follow from (`Patch.key`); the single level of a
+    surface within one step of focus carries it (blended levels' weights move with the
+    focus). `unweighted`, if given, is `Patch.unweighted` of every level.
     """
     if len(levels) == 1:
         return [Patch(whole, focus_x + levels[0], shade, share, key=key,
@@ -204,16 +227,9 @@ def blended_patches(whole: pg.Polygon, levels: list[float], focus_x: float, shad
         # the hat over its own level and its neighbours only: np.interp gives the same
         # values as over every level (0 beyond them, its ends held), and searches fewer
         near = slice(max(i - 1, 0), i + 2)
-        hat = np.zeros(len(levels))
-        hat[i] = 1.0
-
-        def weight(roi: Roi, xp: list[float] = levels[near], fp: Vec = hat[near]) -> Image:
-            d = np.broadcast_to(defocus(roi), roi.shape)
-            w = np.interp(d.ravel(), xp, fp).astype(np.float32).reshape(roi.shape)
-            if share is not None:
-                w *= share(roi)
-            return w
-
+        values = np.zeros(len(levels))
+        values[i] = 1.0
+        weight = hat(levels[near], values[near])
         out += [Patch(p, focus_x + level, shade, weight, unweighted=unweighted)
                 for p in support(lo, hi) if not pg.is_empty(p)]
     return out
@@ -335,7 +351,8 @@ class ConvexPolyhedron:
                              lambda t: sample_plane(t, texel, roi, half_grid))
 
         key = ("plane", base, material.texture_rms, texel.tobytes(), half_grid)
-        return blended_patches(poly, levels, focus_x, shade, _affine_defocus(gradient),
+        return blended_patches(poly, levels, focus_x, shade,
+                               interpolated(_affine_defocus(gradient)),
                                lambda lo, hi: [_strip(poly, gradient, lo, hi)], key=key)
 
 
@@ -559,7 +576,8 @@ class Cylinder:
 
         cap_band = self._cap_band(visible, along, view.pixel_mm)
         if cap_band is None:
-            return blended_patches(visible, levels, focus_x, shade, defocus, support)
+            return blended_patches(visible, levels, focus_x, shade, interpolated(defocus),
+                                   support)
         band, cap_grad = cap_band
         # the cap's plane: x = cap_grad · (u, v, 1) + focus x
         cap_grad = cap_grad @ np.vstack([plane, [0.0, 0.0, 1.0]]) - np.array(
@@ -573,8 +591,10 @@ class Cylinder:
         def on_cap(roi: Roi) -> Image:
             return surface(roi)[2].copy()
 
-        return (blended_patches(visible, levels, focus_x, shade, defocus, support, on_side)
-                + blended_patches(band, cap_levels, focus_x, shade, defocus,
+        return (blended_patches(visible, levels, focus_x, shade,
+                                interpolated(defocus, on_side), support, on_side)
+                + blended_patches(band, cap_levels, focus_x, shade,
+                                  interpolated(defocus, on_cap),
                                   lambda lo, hi: [_strip(band, cap_grad, lo, hi)], on_cap))
 
     def _cap_band(self, sil: pg.Polygon, along: Vec, pixel_mm: float
@@ -602,7 +622,22 @@ class Cylinder:
     def _surface(self, plane: Vec, lighting: Lighting, roi: Roi) -> tuple[Image, Image, Image]:
         """(shade, x of the first hit from the base's mm, 1 where the ray meets the cap) at
         the ROI's pixel centres: rays along +X from the base's x, so that nothing of it
-        follows the focal point's x."""
+        follows the focal point's x. Every pixel on its own, so traced in blocks of rows
+        (`BLOCK_PX`)."""
+        out = (np.empty(roi.shape, dtype=np.float32), np.empty(roi.shape, dtype=np.float32),
+               np.empty(roi.shape, dtype=np.float32))
+        step = max(1, BLOCK_PX // max(roi.shape[1], 1))
+        for v0 in range(roi.v0, roi.v1, step):
+            block = Roi(roi.u0, v0, roi.u1, min(v0 + step, roi.v1))
+            rows = slice(v0 - roi.v0, block.v1 - roi.v0)
+            for whole, part in zip(out, self._surface_block(plane, lighting, block),
+                                   strict=True):
+                whole[rows] = part
+        return out
+
+    def _surface_block(self, plane: Vec, lighting: Lighting, roi: Roi
+                       ) -> tuple[Image, Image, Image]:
+        """`_surface` over one ROI at once."""
         u, v = _roi_grid(roi)
         c = self.base
         # offsets from the base, formed in float64 along each axis, then float32 images

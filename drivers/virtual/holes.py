@@ -40,7 +40,15 @@ import numpy as np
 import numpy.typing as npt
 
 from rotcal.drivers.virtual import polygons as pg
-from rotcal.drivers.virtual.bodies import Body, FieldCache, Lighting, Patch, blended_patches
+from rotcal.drivers.virtual.bodies import (
+    BLOCK_PX,
+    Body,
+    FieldCache,
+    Lighting,
+    Patch,
+    Shader,
+    blended_patches,
+)
 from rotcal.drivers.virtual.coverage import Roi, bounding_roi, coverage
 from rotcal.drivers.virtual.optics import Blur, View
 
@@ -231,7 +239,9 @@ class _BoreView:
 
     The lines of sight are traced from the entry's x (not the focal point's), so what they
     meet keeps in `fields` while the focal point moves along them: a focus scan only moves
-    its defocus."""
+    its defocus. The pixels whose sight meets the part are kept in the order of the depth
+    they meet, so a blur level finds its own (those within its hat) without a pass over the
+    mouth's box."""
 
     def __init__(self, solid: Solid, mouth: Mouth, albedo: float, view: View,
                  lighting: Lighting, fields: FieldCache | None = None) -> None:
@@ -242,65 +252,64 @@ class _BoreView:
         self._lighting = lighting
         self._fields = FieldCache() if fields is None else fields
         self._box = bounding_roi(mouth.polygon)
-        self._field: tuple[Image, Vec, npt.NDArray[np.bool_]] | None = None
-        self._unweighted: Image = np.zeros(0, dtype=np.float32)  # with the field
 
     def patches(self, blur: Blur) -> list[Patch]:
-        defocus, inside = self.field(self._box)[1:]
-        rows, cols = np.nonzero(inside)
-        if rows.size == 0:
-            return []
-        seen = defocus[rows, cols]
-        levels = blur.levels(float(seen.min()), float(seen.max()))
-        poly, b = self._mouth.polygon, self._box
-
-        def support(lo: float, hi: float) -> list[pg.Polygon]:
-            """The mouth within the box of the pixels whose defocus lies in lo..hi."""
-            at = (seen >= lo) & (seen <= hi)
-            if not at.any():
-                return []
-            r, c = rows[at], cols[at]
-            return [pg.clip_rect(poly, b.u0 + c.min() - 1.0, b.v0 + r.min() - 1.0,
-                                 b.u0 + c.max() + 1.0, b.v0 + r.max() + 1.0)]
-
-        return blended_patches(poly, levels, self._view.focus_mm[0],
-                               lambda roi: self.field(roi)[0].copy(),
-                               lambda roi: self.field(roi)[1], support,
-                               unweighted=lambda roi: self._cut(self._unweighted, roi).copy())
-
-    def field(self, roi: Roi) -> tuple[Image, Vec, npt.NDArray[np.bool_]]:
-        """(radiance, defocus mm, pixel whose sight meets the part) over an ROI inside
-        the box."""
-        if self._field is None:
-            self._field = self._focused()
-        return (self._cut(self._field[0], roi), self._cut(self._field[1], roi),
-                self._cut(self._field[2], roi))
-
-    def _cut(self, a: npt.NDArray[Any], roi: Roi) -> npt.NDArray[Any]:
-        """The part over an ROI inside the box of an array over the box."""
-        b = self._box
-        return a[roi.v0 - b.v0:roi.v1 - b.v0, roi.u0 - b.u0:roi.u1 - b.u0]
-
-    def _focused(self) -> tuple[Image, Vec, npt.NDArray[np.bool_]]:
-        """(radiance, defocus mm, pixel whose sight meets the part) over the box: the
-        traced field, kept, with the focal point's x taken off what each pixel meets."""
         b, m = self._mouth.bore, self._mouth
         key = ("bore", self._solid.shape_key, _bore_key(b), m.axial_mm, m.far_axial_mm,
                self._albedo, self._lighting, self._view.plane_affine().tobytes(), self._box)
-        shade, met_x, traced, inside, self._unweighted = self._fields.field(
+        shade, unweighted, rows, cols, met_x = self._fields.field(
             key, lambda: self._trace(self._box))
-        defocus = np.where(traced, met_x - (self._view.focus_mm[0] - b.entry_mm[0]), 0.0)
-        if inside.any():
-            np.nan_to_num(defocus, copy=False, nan=float(defocus[inside].min()))
-        return shade, defocus, inside
+        if rows.size == 0:
+            return []
+        # the defocus of each pixel whose sight meets the part, in increasing order
+        seen = met_x - (self._view.focus_mm[0] - b.entry_mm[0])
+        levels = blur.levels(float(seen[0]), float(seen[-1]))
+        poly, box = m.polygon, self._box
 
-    def _trace(self, roi: Roi) -> tuple[Image, Vec, npt.NDArray[np.bool_],
-                                        npt.NDArray[np.bool_], Image]:
+        def within(lo: float, hi: float) -> slice:
+            """The pixels (in depth order) whose defocus lies in lo..hi."""
+            return slice(int(np.searchsorted(seen, lo, "left")),
+                         int(np.searchsorted(seen, hi, "right")))
+
+        def support(lo: float, hi: float) -> list[pg.Polygon]:
+            """The mouth within the box of the pixels whose defocus lies in lo..hi."""
+            at = within(lo, hi)
+            if at.start >= at.stop:
+                return []
+            r, c = rows[at], cols[at]
+            return [pg.clip_rect(poly, box.u0 + c.min() - 1.0, box.v0 + r.min() - 1.0,
+                                 box.u0 + c.max() + 1.0, box.v0 + r.max() + 1.0)]
+
+        def hat(xp: list[float], fp: Vec) -> Shader:
+            """np.interp of the defocus at the pixels within the hat, 0 elsewhere: where
+            the sight misses the part or passes through, coverage · (L − B) is 0."""
+            at = within(xp[0] if fp[0] == 0.0 else -math.inf,
+                        xp[-1] if fp[-1] == 0.0 else math.inf)
+
+            def weight(roi: Roi) -> Image:
+                w = np.zeros(roi.shape, dtype=np.float32)
+                r, c = rows[at] + (box.v0 - roi.v0), cols[at] + (box.u0 - roi.u0)
+                keep = (r >= 0) & (r < w.shape[0]) & (c >= 0) & (c < w.shape[1])
+                w[r[keep], c[keep]] = np.interp(seen[at][keep], xp, fp)
+                return w
+            return weight
+
+        return blended_patches(poly, levels, self._view.focus_mm[0],
+                               lambda roi: self._cut(shade, roi).copy(), hat, support,
+                               unweighted=lambda roi: self._cut(unweighted, roi).copy())
+
+    def _cut(self, a: Image, roi: Roi) -> Image:
+        """The part over an ROI inside the box of an image over the box."""
+        b = self._box
+        return a[roi.v0 - b.v0:roi.v1 - b.v0, roi.u0 - b.u0:roi.u1 - b.u0]
+
+    def _trace(self, roi: Roi) -> tuple[Image, Image, npt.NDArray[np.intp],
+                                        npt.NDArray[np.intp], Vec]:
         """Trace k × k lines of sight in each pixel the mouth touches (float32, from the
-        entry point: 0.1 nm over the few mm a hole spans): (radiance, x of what each pixel
-        meets from the entry's, NaN where all passes through; pixel traced; pixel whose
-        sight meets the part; the mouth's coverage · (radiance − backlight), what every
-        level of it weights)."""
+        entry point: 0.1 nm over the few mm a hole spans): (radiance; the mouth's
+        coverage · (radiance − backlight), what every level of it weights; the rows and
+        columns in the ROI of the pixels whose sight meets the part, and the x of what each
+        meets from the entry's, in increasing x)."""
         cov = coverage(self._mouth.polygon, roi)
         traced = cov > 0.0
         rows, cols = np.nonzero(traced)
@@ -314,7 +323,7 @@ class _BoreView:
         points[..., 0] = 0.0  # the lines start on the entry's x
         points[..., 1] = plane[0, 0] * u + plane[0, 1] * v + (plane[0, 2] - entry[1])
         points[..., 2] = plane[1, 0] * u + plane[1, 1] * v + (plane[1, 2] - entry[2])
-        radiance, hit, through = self._sight(points.reshape(-1, 3))
+        radiance, hit, through = self._sights(points.reshape(-1, 3))
         shade = np.zeros(roi.shape, dtype=np.float32)
         shade[rows, cols] = radiance.reshape(-1, k * k).mean(axis=1)
         # where the sight passes through, the backlight shows and there is nothing to blur:
@@ -323,13 +332,25 @@ class _BoreView:
         met = ~through.reshape(-1, k * k)
         count = met.sum(axis=1)
         depth = np.where(met, hit.reshape(-1, k * k), 0.0).sum(axis=1, dtype=np.float64)
-        met_x = np.zeros(roi.shape)
-        met_x[rows, cols] = np.where(count > 0, depth / np.maximum(count, 1), np.nan)
-        inside = traced.copy()
-        inside[rows[count == 0], cols[count == 0]] = False
+        met = count > 0
+        met_x = depth[met] / count[met]
+        by_depth = np.argsort(met_x, kind="stable")
         unweighted = shade - np.float32(self._lighting.backlight)
         unweighted *= cov
-        return shade, met_x, traced, inside, unweighted
+        return (shade, unweighted, rows[met][by_depth], cols[met][by_depth],
+                met_x[by_depth])
+
+    def _sights(self, points: npt.NDArray[np.float32]
+                ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32],
+                           npt.NDArray[np.bool_]]:
+        """`_sight` of each point, `BLOCK_PX` at a time (each line on its own)."""
+        radiance = np.empty(len(points), dtype=np.float32)
+        hit = np.empty(len(points), dtype=np.float32)
+        through = np.empty(len(points), dtype=np.bool_)
+        for i in range(0, len(points), BLOCK_PX):
+            at = slice(i, i + BLOCK_PX)
+            radiance[at], hit[at], through[at] = self._sight(points[at])
+        return radiance, hit, through
 
     def _sight(self, points: npt.NDArray[np.float32]
                ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32],
