@@ -123,7 +123,10 @@ class Body(Protocol):
     @property
     def name(self) -> str: ...
 
-    def silhouette(self, view: View) -> pg.Polygon: ...
+    def silhouette(self, view: View, fields: FieldCache | None = None) -> pg.Polygon:
+        """Its outline in pixels (convex); `fields` may keep it (it follows the view's
+        projection, not its focus)."""
+        ...
 
     def first_hit(self, view: View, point_px: Vec) -> float | None:
         """x (mm) where the ray through a pixel point first meets the body, or None."""
@@ -254,7 +257,7 @@ class ConvexPolyhedron:
     faces: tuple[Face, ...]
     material: Material
 
-    def silhouette(self, view: View) -> pg.Polygon:
+    def silhouette(self, view: View, fields: FieldCache | None = None) -> pg.Polygon:
         return pg.hull(view.to_px(self.vertices[:, 1], self.vertices[:, 2]))
 
     def first_hit(self, view: View, point_px: Vec) -> float | None:
@@ -386,7 +389,16 @@ class Cylinder:
     rim_samples: int = 360
     cavity_radius_mm: float = 0.0  # a hollow along the axis (a blade's), open at no end
 
-    def silhouette(self, view: View) -> pg.Polygon:
+    def silhouette(self, view: View, fields: FieldCache | None = None) -> pg.Polygon:
+        """The hull of its rims (`rim_samples` points each, and the two where the side
+        is edge-on), kept in `fields`."""
+        if fields is None:
+            return self._outline(view)
+        key = ("silhouette", self.shape_key, self.rim_samples, view.projection_key)
+        outline, = fields.field(key, lambda: (self._outline(view),))
+        return outline
+
+    def _outline(self, view: View) -> pg.Polygon:
         m1, m2 = _perpendicular_frame(self.axis)
         w = np.array([-self.axis[2], self.axis[1]])  # ⟂ the projected axis, in (y, z)
         tangent = math.atan2(float(w @ m2[1:]), float(w @ m1[1:]))

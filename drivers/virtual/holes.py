@@ -177,8 +177,8 @@ class Drilled:
     def name(self) -> str:
         return self.solid.name
 
-    def silhouette(self, view: View) -> pg.Polygon:
-        return self.solid.silhouette(view)
+    def silhouette(self, view: View, fields: FieldCache | None = None) -> pg.Polygon:
+        return self.solid.silhouette(view, fields)
 
     def first_hit(self, view: View, point_px: Vec) -> float | None:
         return self.solid.first_hit(view, point_px)
@@ -210,8 +210,7 @@ class Drilled:
             first = self.solid.line_span(centre, _EX)[0][0]
             if abs(first) > ON_SURFACE_MM:
                 continue  # the mouth faces away, or the part hides it
-            key = ("rim", self.solid.shape_key, _bore_key(bore), side, view.pixel_mm,
-                   view.plane_affine().tobytes())
+            key = ("rim", self.solid.shape_key, _bore_key(bore), side, view.projection_key)
             rim, = fields.field(key, partial(self._rim, bore, side, view))
             out.append(Mouth(bore, rim, axial,
                              None if bore.depth_mm is not None else length - axial))

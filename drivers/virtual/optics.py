@@ -131,6 +131,13 @@ class View:
         u0, v0 = self.window
         return (-u0, -v0, columns - 1 - u0, rows - 1 - v0)
 
+    @property
+    def projection_key(self) -> tuple[float, ...]:
+        """What `to_px` follows from: everything but the focal point's x, which a focus
+        scan moves."""
+        return (self.focus_mm[1], self.focus_mm[2], self.pixel_mm, self.roll_rad,
+                *self.centre_px)
+
     def to_px(self, y: npt.ArrayLike, z: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Image-plane points (y, z) in mm → (..., 2) pixel coordinates (u, v)."""
         _, fy, fz = self.focus_mm

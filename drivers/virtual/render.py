@@ -107,14 +107,14 @@ def render(bodies: list[Body], view: View, blur: Blur, lighting: Lighting,
     keeps the layers that keep from one render of the same camera to the next."""
     h, w = view.height_px, view.width_px
     image: npt.NDArray[np.float32] | None = None  # made by the first patch's blur, if it can
-    sils = [b.silhouette(view) for b in bodies]
+    fields = None if layers is None else layers.fields
+    sils = [b.silhouette(view, fields) for b in bodies]
     seen = [within_reach(s, view, blur) for s in sils]
     front = _occluders(bodies, sils, seen, view)
     for body, sil, visible, hiding in zip(bodies, sils, seen, front, strict=True):
         if pg.is_empty(sil):
             continue
-        for patch in body.patches(view, blur, lighting, visible,
-                                  None if layers is None else layers.fields):
+        for patch in body.patches(view, blur, lighting, visible, fields):
             sigma_px = blur.sigma_mm(patch.depth_mm - view.focus_mm[0]) / view.pixel_mm
             reach = blur_radius_px(sigma_px) + 1.0
             poly = pg.clip_rect(patch.polygon, -reach, -reach, w - 1 + reach, h - 1 + reach)
