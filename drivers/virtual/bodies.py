@@ -67,8 +67,9 @@ class Material:
 
 Shader = Callable[[Roi], Image]  # a new array over the ROI (the renderer works on it in place)
 _KEPT_FIELDS = 64  # a blade, its bores and their rims, the table
-_KEPT_FIELD_BYTES = 400 << 20  # and the oldest go first past this (a full-resolution
-# blade's field is about 60 MB)
+_KEPT_FIELD_BYTES = 160 << 20  # and the oldest go first past this: a full-resolution
+# pose's fields (the blade 60 MB, a Ø1.5 mm bore 30 MB) and little more, all a focus scan
+# needs: a pose left is not found again (the axes' repeatability moves it)
 
 
 class FieldCache:

@@ -302,8 +302,8 @@ class _BoreView:
         b = self._box
         return a[roi.v0 - b.v0:roi.v1 - b.v0, roi.u0 - b.u0:roi.u1 - b.u0]
 
-    def _trace(self, roi: Roi) -> tuple[Image, Image, npt.NDArray[np.intp],
-                                        npt.NDArray[np.intp], Vec]:
+    def _trace(self, roi: Roi) -> tuple[Image, Image, npt.NDArray[np.int32],
+                                        npt.NDArray[np.int32], Vec]:
         """Trace k × k lines of sight in each pixel the mouth touches (float32, from the
         entry point: 0.1 nm over the few mm a hole spans): (radiance; the mouth's
         coverage · (radiance − backlight), what every level of it weights; the rows and
@@ -336,8 +336,8 @@ class _BoreView:
         by_depth = np.argsort(met_x, kind="stable")
         unweighted = shade - np.float32(self._lighting.backlight)
         unweighted *= cov
-        return (shade, unweighted, rows[met][by_depth], cols[met][by_depth],
-                met_x[by_depth])
+        at = np.asarray(np.column_stack([rows, cols])[met][by_depth], dtype=np.int32)
+        return shade, unweighted, at[:, 0], at[:, 1], met_x[by_depth]  # int32: kept
 
     def _sights(self, points: npt.NDArray[np.float32]
                 ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32],
