@@ -76,12 +76,15 @@ class FieldCache:
     """A camera's last few surface fields that keep while the focal point moves along
     the line of sight: per-pixel geometry and shade computed from rays that start on a
     fixed plane (not at the focal point), so that only their depth relative to the focus
-    changes in a focus scan. A field is keyed by everything it follows from (the body's
-    shape and material, the view's plane, the pixels it covers), so a move across the
-    line of sight or a turn of the table makes it afresh."""
+    changes in a focus scan, and the outlines that follow the view's projection alone
+    (silhouettes, rims). A field is keyed by everything it follows from (the body's shape
+    and material, the view's projection, the pixels it covers), so a move across the line
+    of sight or a turn of the table makes it afresh. The least recently used go first,
+    past `_KEPT_FIELDS` fields or `_KEPT_FIELD_BYTES`."""
 
     def __init__(self) -> None:
-        self._held: OrderedDict[Hashable, tuple[Any, int]] = OrderedDict()
+        self._held: OrderedDict[Hashable, tuple[tuple[npt.NDArray[Any], ...], int]] = (
+            OrderedDict())
 
     def field(self, key: Hashable, make: Callable[[], tuple[npt.NDArray[Any], ...]]
               ) -> tuple[npt.NDArray[Any], ...]:
@@ -97,8 +100,7 @@ class FieldCache:
                     or sum(n for _, n in self._held.values()) > _KEPT_FIELD_BYTES):
                 self._held.popitem(last=False)
         self._held.move_to_end(key)
-        out: tuple[npt.NDArray[Any], ...] = held[0]
-        return out
+        return held[0]
 
 
 @dataclass(frozen=True)
