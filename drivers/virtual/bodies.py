@@ -10,6 +10,7 @@ circular cylinders (pins, the table itself).
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -30,6 +31,10 @@ _HALF_GRID_TEXELS = 1.5  # texture sampled on a half grid when a pixel spans ≤
 _GRAZING = 0.02  # a face turned further than this (cos) shows its texture foreshortened
 # ≥ 50×, far below a pixel: it is rendered at its mean brightness, over coarser blur levels
 _GRAZING_STRIDE = 8
+BLOCK_PX = 1 << 14
+"""Rays traced at a time (a curved face's pixels, a bore's lines of sight): their few
+dozen temporaries stay in the processor's cache, which a whole field's would not (4x
+faster on a bore's 180 000 rays, measured)."""
 
 
 @dataclass(frozen=True)
@@ -61,6 +66,41 @@ class Material:
 
 
 Shader = Callable[[Roi], Image]  # a new array over the ROI (the renderer works on it in place)
+_KEPT_FIELDS = 64  # a blade, its bores and their rims, the table
+_KEPT_FIELD_BYTES = 160 << 20  # and the oldest go first past this: a full-resolution
+# pose's fields (the blade 60 MB, a Ø1.5 mm bore 30 MB) and little more, all a focus scan
+# needs: a pose left is not found again (the axes' repeatability moves it)
+
+
+class FieldCache:
+    """A camera's last few surface fields that keep while the focal point moves along
+    the line of sight: per-pixel geometry and shade computed from rays that start on a
+    fixed plane (not at the focal point), so that only their depth relative to the focus
+    changes in a focus scan, and the outlines that follow the view's projection alone
+    (silhouettes, rims). A field is keyed by everything it follows from (the body's shape
+    and material, the view's projection, the pixels it covers), so a move across the line
+    of sight or a turn of the table makes it afresh. The least recently used go first,
+    past `_KEPT_FIELDS` fields or `_KEPT_FIELD_BYTES`."""
+
+    def __init__(self) -> None:
+        self._held: OrderedDict[Hashable, tuple[tuple[npt.NDArray[Any], ...], int]] = (
+            OrderedDict())
+
+    def field(self, key: Hashable, make: Callable[[], tuple[npt.NDArray[Any], ...]]
+              ) -> tuple[npt.NDArray[Any], ...]:
+        """The field of `key` (read-only arrays), made by `make` when not held."""
+        held = self._held.get(key)
+        if held is None:
+            arrays = make()
+            for a in arrays:
+                a.flags.writeable = False
+            held = self._held[key] = (arrays, sum(a.nbytes for a in arrays))
+            while len(self._held) > 1 and (
+                    len(self._held) > _KEPT_FIELDS
+                    or sum(n for _, n in self._held.values()) > _KEPT_FIELD_BYTES):
+                self._held.popitem(last=False)
+        self._held.move_to_end(key)
+        return held[0]
 
 
 @dataclass(frozen=True)
@@ -76,23 +116,31 @@ class Patch:
     # moves along the line of sight: the renderer may keep the patch's layer from one
     # capture to the next (render.LayerCache). None: made afresh each time.
     key: Hashable | None = None
+    # coverage · (L − B) over an ROI inside the polygon's box, when the body keeps it for
+    # every level alike (a bore's mouth): the renderer then only weights it, unless
+    # something hides the patch. None: the renderer makes it from the polygon.
+    unweighted: Shader | None = None
 
 
 class Body(Protocol):
     @property
     def name(self) -> str: ...
 
-    def silhouette(self, view: View) -> pg.Polygon: ...
+    def silhouette(self, view: View, fields: FieldCache | None = None) -> pg.Polygon:
+        """Its outline in pixels (convex); `fields` may keep it (it follows the view's
+        projection, not its focus)."""
+        ...
 
     def first_hit(self, view: View, point_px: Vec) -> float | None:
         """x (mm) where the ray through a pixel point first meets the body, or None."""
         ...
 
-    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon
-                ) -> list[Patch]:
+    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon,
+                fields: FieldCache | None = None) -> list[Patch]:
         """The visible surface in patches; `visible` is the part of the body's silhouette
         within reach of the image (`within_reach`), which the renderer has already (a
-        cylinder's silhouette costs a hull of its rims)."""
+        cylinder's silhouette costs a hull of its rims); `fields` keeps what does not
+        change in a focus scan (None: all made afresh)."""
         ...
 
 
@@ -139,38 +187,56 @@ def _strip(poly: pg.Polygon, gradient: Vec, lo: float, hi: float) -> pg.Polygon:
     return poly
 
 
+Hat = Callable[[list[float], Vec], Shader]
+"""A level's weight over an ROI, given its hat's knots (the level and its neighbours, mm
+of defocus) and the hat's values there."""
+
+
+def interpolated(defocus: Callable[[Roi], Vec], share: Shader | None = None) -> Hat:
+    """The hat at `defocus(roi)`, the surface's defocus (mm) at the ROI's pixels, times
+    `share(roi)` if given (the pixels that belong to this surface, 1, rather than to another
+    surface of the same body, 0)."""
+    def hat(xp: list[float], fp: Vec) -> Shader:
+        def weight(roi: Roi) -> Image:
+            d = np.broadcast_to(defocus(roi), roi.shape)
+            w = np.interp(d.ravel(), xp, fp).astype(np.float32).reshape(roi.shape)
+            if share is not None:
+                w *= share(roi)
+            return w
+        return weight
+    return hat
+
+
 def blended_patches(whole: pg.Polygon, levels: list[float], focus_x: float, shade: Shader,
-                    defocus: Callable[[Roi], Vec],
-                    support: Callable[[float, float], list[pg.Polygon]],
-                    share: Shader | None = None, key: Hashable | None = None) -> list[Patch]:
+                    hat: Hat, support: Callable[[float, float], list[pg.Polygon]],
+                    share: Shader | None = None, key: Hashable | None = None,
+                    unweighted: Shader | None = None) -> list[Patch]:
     """Patches of a surface whose defocus varies: one per blur level, with hat weights.
 
     Level i is blurred as at `levels[i]` and weighted by the hat that is 1 there and falls
     to 0 at its neighbours, so the weights add up to 1 everywhere on the surface and no
-    seam shows between levels. `defocus(roi)` is the surface's defocus (mm) at the ROI's
-    pixels, `support(lo, hi)` the convex pieces of it whose defocus lies in lo..hi (more is
-    harmless: the weight is 0 there), and `share(roi)`, if given, the pixels that belong to
-    this surface (1) rather than to another surface of the same body (0). `key`, if given,
-    is what `shade` and `share` follow from (`Patch.key`); the single level of a surface
-    within one step of focus carries it (blended levels' weights move with the focus).
+    seam shows between levels. `hat` gives a level's weight (`interpolated`: np.interp of
+    the surface's defocus), `support(lo, hi)` the convex pieces of the surface whose
+    defocus lies in lo..hi (more is harmless: the weight is 0 there), and `share(roi)`, if
+    given, the weight of a single level (the pixels that belong to this surface). `key`, if
+    given, is what `shade` and `share` follow from (`Patch.key`); the single level of a
+    surface within one step of focus carries it (blended levels' weights move with the
+    focus). `unweighted`, if given, is `Patch.unweighted` of every level.
     """
     if len(levels) == 1:
-        return [Patch(whole, focus_x + levels[0], shade, share, key=key)]
+        return [Patch(whole, focus_x + levels[0], shade, share, key=key,
+                      unweighted=unweighted)]
     out: list[Patch] = []
     for i, level in enumerate(levels):
         lo = levels[i - 1] if i > 0 else -math.inf
         hi = levels[i + 1] if i + 1 < len(levels) else math.inf
-        hat = np.zeros(len(levels))
-        hat[i] = 1.0
-
-        def weight(roi: Roi, hat: Vec = hat) -> Image:
-            d = np.broadcast_to(defocus(roi), roi.shape)
-            w = np.interp(d.ravel(), levels, hat).astype(np.float32).reshape(roi.shape)
-            if share is not None:
-                w *= share(roi)
-            return w
-
-        out += [Patch(p, focus_x + level, shade, weight)
+        # the hat over its own level and its neighbours only: np.interp gives the same
+        # values as over every level (0 beyond them, its ends held), and searches fewer
+        near = slice(max(i - 1, 0), i + 2)
+        values = np.zeros(len(levels))
+        values[i] = 1.0
+        weight = hat(levels[near], values[near])
+        out += [Patch(p, focus_x + level, shade, weight, unweighted=unweighted)
                 for p in support(lo, hi) if not pg.is_empty(p)]
     return out
 
@@ -194,7 +260,7 @@ class ConvexPolyhedron:
     faces: tuple[Face, ...]
     material: Material
 
-    def silhouette(self, view: View) -> pg.Polygon:
+    def silhouette(self, view: View, fields: FieldCache | None = None) -> pg.Polygon:
         return pg.hull(view.to_px(self.vertices[:, 1], self.vertices[:, 2]))
 
     def first_hit(self, view: View, point_px: Vec) -> float | None:
@@ -242,8 +308,14 @@ class ConvexPolyhedron:
         part = np.argmax(signed, axis=1)
         return signed[np.arange(len(points)), part], part, normals[part]
 
-    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon
-                ) -> list[Patch]:
+    @property
+    def shape_key(self) -> Hashable:
+        """What its shape follows from (its vertices and faces)."""
+        return ("polyhedron", self.vertices.tobytes(), tuple(f.indices for f in self.faces),
+                np.array([f.normal for f in self.faces]).tobytes())
+
+    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon,
+                fields: FieldCache | None = None) -> list[Patch]:
         plane = view.plane_affine()  # (y, z) = plane · (u, v, 1)
         focus_x = view.focus_mm[0]
         out: list[Patch] = []
@@ -285,7 +357,8 @@ class ConvexPolyhedron:
                              lambda t: sample_plane(t, texel, roi, half_grid))
 
         key = ("plane", base, material.texture_rms, texel.tobytes(), half_grid)
-        return blended_patches(poly, levels, focus_x, shade, _affine_defocus(gradient),
+        return blended_patches(poly, levels, focus_x, shade,
+                               interpolated(_affine_defocus(gradient)),
                                lambda lo, hi: [_strip(poly, gradient, lo, hi)], key=key)
 
 
@@ -319,7 +392,16 @@ class Cylinder:
     rim_samples: int = 360
     cavity_radius_mm: float = 0.0  # a hollow along the axis (a blade's), open at no end
 
-    def silhouette(self, view: View) -> pg.Polygon:
+    def silhouette(self, view: View, fields: FieldCache | None = None) -> pg.Polygon:
+        """The hull of its rims (`rim_samples` points each, and the two where the side
+        is edge-on), kept in `fields`."""
+        if fields is None:
+            return self._outline(view)
+        key = ("silhouette", self.shape_key, self.rim_samples, view.projection_key)
+        outline, = fields.field(key, lambda: (self._outline(view),))
+        return outline
+
+    def _outline(self, view: View) -> pg.Polygon:
         m1, m2 = _perpendicular_frame(self.axis)
         w = np.array([-self.axis[2], self.axis[1]])  # ⟂ the projected axis, in (y, z)
         tangent = math.atan2(float(w @ m2[1:]), float(w @ m1[1:]))
@@ -430,17 +512,26 @@ class Cylinder:
                                    np.where((part == 2)[:, np.newaxis], -a, -out)))
         return signed[np.arange(len(points)), part], part, normal
 
-    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon
-                ) -> list[Patch]:
+    @property
+    def shape_key(self) -> Hashable:
+        """What its shape follows from."""
+        return ("cylinder", self.base.tobytes(), self.axis.tobytes(), self.radius_mm,
+                self.height_mm, self.cavity_radius_mm)
+
+    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon,
+                fields: FieldCache | None = None) -> list[Patch]:
         """The side, cut into strips along the projected axis by the depth of its front,
         and the cap that faces the camera (if the axis tilts), cut by its plane's depth.
 
         Every pixel is weighted by its own surface's depth (the exact first hit), so a
         tilted pin is sharp at a different x at each height; the strips' bounds allow for
-        the rim's depth changing along the visible length.
+        the rim's depth changing along the visible length. The surface's shade and depth
+        are traced once over the visible box and kept in `fields` (a cache of this view's
+        only when None): a focus scan only moves their defocus.
         """
         if pg.is_empty(visible):
             return []
+        fields = FieldCache() if fields is None else fields
         plane = view.plane_affine()
         focus_x = view.focus_mm[0]
         a, r = self.axis, self.radius_mm
@@ -461,20 +552,22 @@ class Cylinder:
         rho_hi = float(np.abs(rho).max())
         levels = blur.levels(near_lo - math.sqrt(max(r * r - min(rho_lo, r) ** 2, 0.0)),
                              near_hi - math.sqrt(max(r * r - min(rho_hi, r) ** 2, 0.0)))
-        cache: dict[str, tuple[Image, Image, Image]] = {}
         box = bounding_roi(visible)  # every patch's ROI lies inside
+        wx = focus_x - float(self.base[0])
+        m = self.material
+        key = (self.shape_key, self.reference.tobytes(), m.albedo, m.texture_rms,
+               id(m.texture_tile), lighting, plane.tobytes(), box)  # the tile: the world's
 
         def surface(roi: Roi) -> tuple[Image, Image, Image]:
-            """(shade, defocus mm, on the cap), once per view on the visible box, then cut."""
+            """(shade, x of the surface from the base's mm, on the cap), kept over the
+            visible box, cut to the ROI."""
             if not (box.u0 <= roi.u0 and box.v0 <= roi.v0 and roi.u1 <= box.u1
                     and roi.v1 <= box.v1):
-                return self._surface(plane, focus_x, lighting, roi)
-            if "all" not in cache:
-                cache["all"] = self._surface(plane, focus_x, lighting, box)
+                return self._surface(plane, lighting, roi)
+            shade_, x_, cap_ = fields.field(key, lambda: self._surface(plane, lighting, box))
             cut = (slice(roi.v0 - box.v0, roi.v1 - box.v0),
                    slice(roi.u0 - box.u0, roi.u1 - box.u0))
-            shade_, defocus_, cap_ = cache["all"]
-            return shade_[cut], defocus_[cut], cap_[cut]
+            return shade_[cut], x_[cut], cap_[cut]
 
         def rho_of(defocus: float, near: float) -> float:
             """|rho| where the front, its rim at `near`, has a defocus."""
@@ -492,11 +585,14 @@ class Cylinder:
             return surface(roi)[0].copy()
 
         def defocus(roi: Roi) -> Vec:
-            return surface(roi)[1].astype(np.float64)
+            out: Vec = surface(roi)[1].astype(np.float64)
+            out -= wx
+            return out
 
         cap_band = self._cap_band(visible, along, view.pixel_mm)
         if cap_band is None:
-            return blended_patches(visible, levels, focus_x, shade, defocus, support)
+            return blended_patches(visible, levels, focus_x, shade, interpolated(defocus),
+                                   support)
         band, cap_grad = cap_band
         # the cap's plane: x = cap_grad · (u, v, 1) + focus x
         cap_grad = cap_grad @ np.vstack([plane, [0.0, 0.0, 1.0]]) - np.array(
@@ -510,8 +606,10 @@ class Cylinder:
         def on_cap(roi: Roi) -> Image:
             return surface(roi)[2].copy()
 
-        return (blended_patches(visible, levels, focus_x, shade, defocus, support, on_side)
-                + blended_patches(band, cap_levels, focus_x, shade, defocus,
+        return (blended_patches(visible, levels, focus_x, shade,
+                                interpolated(defocus, on_side), support, on_side)
+                + blended_patches(band, cap_levels, focus_x, shade,
+                                  interpolated(defocus, on_cap),
                                   lambda lo, hi: [_strip(band, cap_grad, lo, hi)], on_cap))
 
     def _cap_band(self, sil: pg.Polygon, along: Vec, pixel_mm: float
@@ -536,9 +634,25 @@ class Cylinder:
         x_of_yz = np.array([-a[1], -a[2], float(a @ centre)]) / a[0]
         return band, x_of_yz
 
-    def _surface(self, plane: Vec, focus_x: float, lighting: Lighting, roi: Roi
-                 ) -> tuple[Image, Image, Image]:
-        """(shade, defocus mm, 1 where the ray meets the cap) at the ROI's pixel centres."""
+    def _surface(self, plane: Vec, lighting: Lighting, roi: Roi) -> tuple[Image, Image, Image]:
+        """(shade, x of the first hit from the base's mm, 1 where the ray meets the cap) at
+        the ROI's pixel centres: rays along +X from the base's x, so that nothing of it
+        follows the focal point's x. Every pixel on its own, so traced in blocks of rows
+        (`BLOCK_PX`)."""
+        out = (np.empty(roi.shape, dtype=np.float32), np.empty(roi.shape, dtype=np.float32),
+               np.empty(roi.shape, dtype=np.float32))
+        step = max(1, BLOCK_PX // max(roi.shape[1], 1))
+        for v0 in range(roi.v0, roi.v1, step):
+            block = Roi(roi.u0, v0, roi.u1, min(v0 + step, roi.v1))
+            rows = slice(v0 - roi.v0, block.v1 - roi.v0)
+            for whole, part in zip(out, self._surface_block(plane, lighting, block),
+                                   strict=True):
+                whole[rows] = part
+        return out
+
+    def _surface_block(self, plane: Vec, lighting: Lighting, roi: Roi
+                       ) -> tuple[Image, Image, Image]:
+        """`_surface` over one ROI at once."""
         u, v = _roi_grid(roi)
         c = self.base
         # offsets from the base, formed in float64 along each axis, then float32 images
@@ -546,7 +660,7 @@ class Cylinder:
               + (plane[0, 1] * v).astype(np.float32))
         wz = ((plane[1, 0] * u + (plane[1, 2] - c[2])).astype(np.float32)
               + (plane[1, 1] * v).astype(np.float32))
-        t, cap, facing, s1, s2 = self._hits(wy, wz, focus_x - float(c[0]))
+        t, cap, facing, s1, s2 = self._hits(wy, wz, 0.0)
         base = lighting.radiance(self.material.albedo, facing)
 
         def sample(tile: Image) -> Image:

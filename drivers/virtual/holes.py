@@ -31,14 +31,24 @@ part). A `Drilled` body is a convex solid (a block, a cylinder) with bores in it
 from __future__ import annotations
 
 import math
+from collections.abc import Hashable
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
 from rotcal.drivers.virtual import polygons as pg
-from rotcal.drivers.virtual.bodies import Body, Lighting, Patch, blended_patches
+from rotcal.drivers.virtual.bodies import (
+    BLOCK_PX,
+    Body,
+    FieldCache,
+    Lighting,
+    Patch,
+    Shader,
+    blended_patches,
+)
 from rotcal.drivers.virtual.coverage import Roi, bounding_roi, coverage
 from rotcal.drivers.virtual.optics import Blur, View
 
@@ -87,6 +97,9 @@ class Solid(Body, Protocol):
                                                       npt.NDArray[np.floating[Any]]]: ...
 
     def surface_part(self, points: Vec) -> tuple[Vec, npt.NDArray[np.intp], Vec]: ...
+
+    @property
+    def shape_key(self) -> Hashable: ...
 
 
 def bore_problem(solid: Solid, bore: Bore, table_up: Vec) -> tuple[str, str] | None:
@@ -164,109 +177,152 @@ class Drilled:
     def name(self) -> str:
         return self.solid.name
 
-    def silhouette(self, view: View) -> pg.Polygon:
-        return self.solid.silhouette(view)
+    def silhouette(self, view: View, fields: FieldCache | None = None) -> pg.Polygon:
+        return self.solid.silhouette(view, fields)
 
     def first_hit(self, view: View, point_px: Vec) -> float | None:
         return self.solid.first_hit(view, point_px)
 
-    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon
-                ) -> list[Patch]:
-        mouths = [m for b in self.bores for m in self._mouths(b, view)
+    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon,
+                fields: FieldCache | None = None) -> list[Patch]:
+        fields = FieldCache() if fields is None else fields
+        mouths = [m for b in self.bores for m in self._mouths(b, view, fields)
                   if not pg.is_empty(pg.intersect(m.polygon, visible))]
-        out = self.solid.patches(view, blur, lighting, visible)
+        out = self.solid.patches(view, blur, lighting, visible, fields)
         if not mouths:
             return out
         cuts = tuple(m.polygon for m in mouths)
         out = [replace(p, cutouts=p.cutouts + cuts) for p in out]
         for m in mouths:
-            out += _BoreView(self.solid, m, self.albedo, view, lighting).patches(blur)
+            out += _BoreView(self.solid, m, self.albedo, view, lighting, fields).patches(blur)
         return out
 
-    def _mouths(self, bore: Bore, view: View) -> list[Mouth]:
+    def _mouths(self, bore: Bore, view: View, fields: FieldCache) -> list[Mouth]:
         """The bore's mouths that face the camera (their centre is the first surface on
-        the line of sight)."""
+        the line of sight); the rims kept in `fields` (they follow the view's plane, not
+        its focus)."""
         h = bore.direction
         length = float(self.solid.line_span(bore.entry_mm[np.newaxis, :], h)[1][0])
         ends = [(0.0, 0)] if bore.depth_mm is not None else [(0.0, 0), (length, 1)]
-        radius_px = bore.radius_mm / view.pixel_mm
-        n = int(np.clip(math.ceil(math.pi * math.sqrt(radius_px / (2.0 * _RIM_SAG_PX))),
-                        *_RIM_SAMPLES))
-        ring = bore.ring(n)
         out = []
         for axial, side in ends:
             centre = bore.axis_point(axial)[np.newaxis, :]
             first = self.solid.line_span(centre, _EX)[0][0]
             if abs(first) > ON_SURFACE_MM:
                 continue  # the mouth faces away, or the part hides it
-            rim = ring + self.solid.line_span(ring, h)[side][:, None] * h
-            out.append(Mouth(bore, pg.hull(view.to_px(rim[:, 1], rim[:, 2])), axial,
+            key = ("rim", self.solid.shape_key, _bore_key(bore), side, view.projection_key)
+            rim, = fields.field(key, partial(self._rim, bore, side, view))
+            out.append(Mouth(bore, rim, axial,
                              None if bore.depth_mm is not None else length - axial))
         return out
 
+    def _rim(self, bore: Bore, side: int, view: View) -> tuple[pg.Polygon]:
+        """The rim of the bore's entry (side 0) or exit (1) in pixels (alone in a tuple, a
+        field's form): enough points round
+        it to depart from the curve by under `_RIM_SAG_PX`."""
+        radius_px = bore.radius_mm / view.pixel_mm
+        n = int(np.clip(math.ceil(math.pi * math.sqrt(radius_px / (2.0 * _RIM_SAG_PX))),
+                        *_RIM_SAMPLES))
+        ring = bore.ring(n)
+        h = bore.direction
+        rim = ring + self.solid.line_span(ring, h)[side][:, None] * h
+        return (pg.hull(view.to_px(rim[:, 1], rim[:, 2])),)
+
+
+def _bore_key(bore: Bore) -> Hashable:
+    return (bore.entry_mm.tobytes(), bore.direction.tobytes(), bore.radius_mm, bore.depth_mm)
+
 
 class _BoreView:
-    """What the camera sees through one mouth: shade and defocus, traced per pixel."""
+    """What the camera sees through one mouth: shade and defocus, traced per pixel.
+
+    The lines of sight are traced from the entry's x (not the focal point's), so what they
+    meet keeps in `fields` while the focal point moves along them: a focus scan only moves
+    its defocus. The pixels whose sight meets the part are kept in the order of the depth
+    they meet, so a blur level finds its own (those within its hat) without a pass over the
+    mouth's box."""
 
     def __init__(self, solid: Solid, mouth: Mouth, albedo: float, view: View,
-                 lighting: Lighting) -> None:
+                 lighting: Lighting, fields: FieldCache | None = None) -> None:
         self._solid = solid
         self._mouth = mouth
         self._albedo = albedo
         self._view = view
         self._lighting = lighting
+        self._fields = FieldCache() if fields is None else fields
         self._box = bounding_roi(mouth.polygon)
-        self._field: tuple[Image, Vec, npt.NDArray[np.bool_]] | None = None
 
     def patches(self, blur: Blur) -> list[Patch]:
-        defocus, inside = self.field(self._box)[1:]
-        rows, cols = np.nonzero(inside)
+        b, m = self._mouth.bore, self._mouth
+        key = ("bore", self._solid.shape_key, _bore_key(b), m.axial_mm, m.far_axial_mm,
+               self._albedo, self._lighting, self._view.plane_affine().tobytes(), self._box)
+        shade, unweighted, rows, cols, met_x = self._fields.field(
+            key, lambda: self._trace(self._box))
         if rows.size == 0:
             return []
-        seen = defocus[rows, cols]
-        levels = blur.levels(float(seen.min()), float(seen.max()))
-        poly, b = self._mouth.polygon, self._box
+        # the defocus of each pixel whose sight meets the part, in increasing order
+        seen = met_x - (self._view.focus_mm[0] - b.entry_mm[0])
+        levels = blur.levels(float(seen[0]), float(seen[-1]))
+        poly, box = m.polygon, self._box
+
+        def within(lo: float, hi: float) -> slice:
+            """The pixels (in depth order) whose defocus lies in lo..hi."""
+            return slice(int(np.searchsorted(seen, lo, "left")),
+                         int(np.searchsorted(seen, hi, "right")))
 
         def support(lo: float, hi: float) -> list[pg.Polygon]:
             """The mouth within the box of the pixels whose defocus lies in lo..hi."""
-            at = (seen >= lo) & (seen <= hi)
-            if not at.any():
+            at = within(lo, hi)
+            if at.start >= at.stop:
                 return []
             r, c = rows[at], cols[at]
-            return [pg.clip_rect(poly, b.u0 + c.min() - 1.0, b.v0 + r.min() - 1.0,
-                                 b.u0 + c.max() + 1.0, b.v0 + r.max() + 1.0)]
+            return [pg.clip_rect(poly, box.u0 + c.min() - 1.0, box.v0 + r.min() - 1.0,
+                                 box.u0 + c.max() + 1.0, box.v0 + r.max() + 1.0)]
+
+        def hat(xp: list[float], fp: Vec) -> Shader:
+            """np.interp of the defocus at the pixels within the hat, 0 elsewhere: where
+            the sight misses the part or passes through, coverage · (L − B) is 0."""
+            at = within(xp[0] if fp[0] == 0.0 else -math.inf,
+                        xp[-1] if fp[-1] == 0.0 else math.inf)
+
+            def weight(roi: Roi) -> Image:
+                w = np.zeros(roi.shape, dtype=np.float32)
+                r, c = rows[at] + (box.v0 - roi.v0), cols[at] + (box.u0 - roi.u0)
+                keep = (r >= 0) & (r < w.shape[0]) & (c >= 0) & (c < w.shape[1])
+                w[r[keep], c[keep]] = np.interp(seen[at][keep], xp, fp)
+                return w
+            return weight
 
         return blended_patches(poly, levels, self._view.focus_mm[0],
-                               lambda roi: self.field(roi)[0].copy(),
-                               lambda roi: self.field(roi)[1], support)
+                               lambda roi: self._cut(shade, roi).copy(), hat, support,
+                               unweighted=lambda roi: self._cut(unweighted, roi).copy())
 
-    def field(self, roi: Roi) -> tuple[Image, Vec, npt.NDArray[np.bool_]]:
-        """(radiance, defocus mm, pixel whose sight meets the part) over an ROI inside
-        the box."""
-        if self._field is None:
-            self._field = self._trace(self._box)
+    def _cut(self, a: Image, roi: Roi) -> Image:
+        """The part over an ROI inside the box of an image over the box."""
         b = self._box
-        cut = (slice(roi.v0 - b.v0, roi.v1 - b.v0), slice(roi.u0 - b.u0, roi.u1 - b.u0))
-        shade, defocus, inside = self._field
-        return shade[cut], defocus[cut], inside[cut]
+        return a[roi.v0 - b.v0:roi.v1 - b.v0, roi.u0 - b.u0:roi.u1 - b.u0]
 
-    def _trace(self, roi: Roi) -> tuple[Image, Vec, npt.NDArray[np.bool_]]:
+    def _trace(self, roi: Roi) -> tuple[Image, Image, npt.NDArray[np.int32],
+                                        npt.NDArray[np.int32], Vec]:
         """Trace k × k lines of sight in each pixel the mouth touches (float32, from the
-        entry point: 0.1 nm over the few mm a hole spans)."""
-        inside = coverage(self._mouth.polygon, roi) > 0.0
-        rows, cols = np.nonzero(inside)
+        entry point: 0.1 nm over the few mm a hole spans): (radiance; the mouth's
+        coverage · (radiance − backlight), what every level of it weights; the rows and
+        columns in the ROI of the pixels whose sight meets the part, and the x of what each
+        meets from the entry's, in increasing x)."""
+        cov = coverage(self._mouth.polygon, roi)
+        traced = cov > 0.0
+        rows, cols = np.nonzero(traced)
         k = int(np.clip(math.isqrt(_SAMPLE_BUDGET // max(rows.size, 1)), 1, _MAX_SUBSAMPLES))
         offsets = (np.arange(k) + 0.5) / k - 0.5
         u = (cols + roi.u0)[:, None, None] + offsets[None, None, :]
         v = (rows + roi.v0)[:, None, None] + offsets[None, :, None]
         plane = self._view.plane_affine()
         entry = self._mouth.bore.entry_mm
-        x0 = self._view.focus_mm[0] - entry[0]
         points = np.empty((rows.size, k, k, 3), dtype=np.float32)
-        points[..., 0] = x0
+        points[..., 0] = 0.0  # the lines start on the entry's x
         points[..., 1] = plane[0, 0] * u + plane[0, 1] * v + (plane[0, 2] - entry[1])
         points[..., 2] = plane[1, 0] * u + plane[1, 1] * v + (plane[1, 2] - entry[2])
-        radiance, hit, through = self._sight(points.reshape(-1, 3))
+        radiance, hit, through = self._sights(points.reshape(-1, 3))
         shade = np.zeros(roi.shape, dtype=np.float32)
         shade[rows, cols] = radiance.reshape(-1, k * k).mean(axis=1)
         # where the sight passes through, the backlight shows and there is nothing to blur:
@@ -275,12 +331,25 @@ class _BoreView:
         met = ~through.reshape(-1, k * k)
         count = met.sum(axis=1)
         depth = np.where(met, hit.reshape(-1, k * k), 0.0).sum(axis=1, dtype=np.float64)
-        defocus = np.zeros(roi.shape)
-        defocus[rows, cols] = np.where(count > 0, depth / np.maximum(count, 1) - x0, np.nan)
-        inside[rows[count == 0], cols[count == 0]] = False
-        if inside.any():
-            np.nan_to_num(defocus, copy=False, nan=float(defocus[inside].min()))
-        return shade, defocus, inside
+        met = count > 0
+        met_x = depth[met] / count[met]
+        by_depth = np.argsort(met_x, kind="stable")
+        unweighted = shade - np.float32(self._lighting.backlight)
+        unweighted *= cov
+        at = np.asarray(np.column_stack([rows, cols])[met][by_depth], dtype=np.int32)
+        return shade, unweighted, at[:, 0], at[:, 1], met_x[by_depth]  # int32: kept
+
+    def _sights(self, points: npt.NDArray[np.float32]
+                ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32],
+                           npt.NDArray[np.bool_]]:
+        """`_sight` of each point, `BLOCK_PX` at a time (each line on its own)."""
+        radiance = np.empty(len(points), dtype=np.float32)
+        hit = np.empty(len(points), dtype=np.float32)
+        through = np.empty(len(points), dtype=np.bool_)
+        for i in range(0, len(points), BLOCK_PX):
+            at = slice(i, i + BLOCK_PX)
+            radiance[at], hit[at], through[at] = self._sight(points[at])
+        return radiance, hit, through
 
     def _sight(self, points: npt.NDArray[np.float32]
                ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32],
