@@ -13,14 +13,15 @@ The axes are drawn on +Z (origin within ±2 mm of the programs' guess): calibrat
 takes the direction as (0, 0, 1), and the tilt's part of the error is the benchmark's
 (bench_measure_holes_drawn, tilted scenes). The holes are those the program's model covers
 (OPTIONS): through holes leaning round the part or along it, not both; the benchmark
-measures the others, and shows why they are left out here:
-- a compound lean: the rim's minor axis, which the program takes for the diameter, is
-  short of it by about D·tan σ·tan ε/2 (5–23 µm measured);
+measures the others, and shows why they are left out here (docs/calibration.md, "The
+50-scene benchmark"):
+- a compound lean: its diameter, the rim's width across the drill's image, errs by 8.5 µm
+  RMS over 71 such holes, and its rim's bend up the view by up to 61 µm (a blind one);
 - a blind hole: its flat bottom faces the camera and returns the light as the face does,
-  so the rim is lost on part of the rays and the run aborts ("hole: no round rim");
-- a rim reaching the fine focus band: the program starts the band 0.08 mm above D/2, but a
-  rim leaning ε along the part reaches D/(2 cos ε) (a Ø1.25 mm hole at 27.5°: "focus curve
-  peaks at the upper end"); here each rim stays 20 µm below it.
+  so the rim is lost on part of the rays and the run aborts ("hole: no round rim"): 154 of
+  237 in the benchmark;
+- a rim near the fine focus band: the program starts the band 0.08 mm above D/(2 cos ε)
+  for a rim leaning ε along the part; here each rim stays 20 µm further below it.
 """
 
 from __future__ import annotations
@@ -50,20 +51,15 @@ OPTIONS = HoleOptions(holes=HOLES, compound_share=0.0, blind=False, band_clear_m
                       / 100)  # 1.42 mm at 2×: the fine band's rows fit above no larger rim
 SIDEWAYS_UM, UP_UM = 25.0, 10.0
 """|error| bounds on the table frame's x and y (across the axis), and on z (up it). Where
-they come from: bench_measure_holes (the default scene, full resolution) shows 8.9 µm at
-most; drawn smoke runs of bench_measure_holes_drawn (2 scenes each, 2×) 9.7 µm in y and
-3.9 µm in z. The drawn holes are drilled up to 35 µm off their drawing (the default
-scene's: 14–32 µm), and the program judges the depth on a band centred where the drawing
-puts the hole: on a face turned σ from the view that depth is off by the offset across the
-view times tan σ, up to 20 µm at 30° (measured: −9.95 µm for −10.98 + 1.08 µm predicted, a
-Ø1.25 mm hole at 19.8°). That error lies along the view, i.e. across the axis, so z keeps
-a tighter bound: the default scene's 5.3 µm and a rim's bend on a curved face leaning ε
+they come from: bench_measure_holes (the default scene, full resolution) shows 7.9 µm at
+most; the 50-scene benchmark's through holes (2×) 13.7 µm in x, 20.2 µm in y (tilted axes
+included) and 8.7 µm in z. Across the axis the error is mostly the focus's depth along the
+view (3.5 µm RMS in that benchmark, the rim's centre across the view 0.3 µm); z keeps a
+tighter bound: the default scene's 5.3 µm and a rim's bend on a curved face leaning ε
 along it, −(r²/8R)·tan ε (under 7 µm for these holes)."""
 DIAMETER_UM = 8.0
-"""|error| bound: 1.4 µm at most in bench_measure_holes; in the drawn smoke run 4.3 µm, for
-a Ø1.18 mm hole leaning 23.8° round the tube. Its true drill, up to 0.5° off its drawing in
-ε, makes it slightly compound, and the minor axis the program takes shortens with D·tan σ:
-scaled to Ø1.42 mm at 30°, 6.7 µm (docs/calibration.md, "Film-cooling holes")."""
+"""|error| bound: 1.5 µm at most in bench_measure_holes, 5.1 µm over the 50-scene
+benchmark's through holes (docs/calibration.md, "Film-cooling holes")."""
 ANGLE_DEG = 1.0
 """|error| bound on the axis angle of holes seen 10° or more from their drill: the program's
 own tolerance (the smoke runs: 0.03–0.21°)."""
