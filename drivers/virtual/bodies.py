@@ -120,6 +120,12 @@ class Patch:
     # every level alike (a bore's mouth): the renderer then only weights it, unless
     # something hides the patch. None: the renderer makes it from the polygon.
     unweighted: Shader | None = None
+    # the opening the patch is seen through, and its depth x (mm), when it lies behind one
+    # (a bore's wall and bottom, behind its mouth): the return cone through a pixel meets
+    # the surface around the opening where it crosses it there, so the patch's blurred
+    # light is kept to the share of each pixel's cone that passes the opening (the
+    # opening's coverage blurred by its own defocus). None: seen in the open.
+    aperture: tuple[pg.Polygon, float] | None = None
 
 
 class Body(Protocol):
@@ -210,7 +216,8 @@ def interpolated(defocus: Callable[[Roi], Vec], share: Shader | None = None) -> 
 def blended_patches(whole: pg.Polygon, levels: list[float], focus_x: float, shade: Shader,
                     hat: Hat, support: Callable[[float, float], list[pg.Polygon]],
                     share: Shader | None = None, key: Hashable | None = None,
-                    unweighted: Shader | None = None) -> list[Patch]:
+                    unweighted: Shader | None = None,
+                    aperture: tuple[pg.Polygon, float] | None = None) -> list[Patch]:
     """Patches of a surface whose defocus varies: one per blur level, with hat weights.
 
     Level i is blurred as at `levels[i]` and weighted by the hat that is 1 there and falls
@@ -221,11 +228,12 @@ def blended_patches(whole: pg.Polygon, levels: list[float], focus_x: float, shad
     given, the weight of a single level (the pixels that belong to this surface). `key`, if
     given, is what `shade` and `share` follow from (`Patch.key`); the single level of a
     surface within one step of focus carries it (blended levels' weights move with the
-    focus). `unweighted`, if given, is `Patch.unweighted` of every level.
+    focus). `unweighted` and `aperture`, if given, are `Patch.unweighted` and
+    `Patch.aperture` of every level.
     """
     if len(levels) == 1:
         return [Patch(whole, focus_x + levels[0], shade, share, key=key,
-                      unweighted=unweighted)]
+                      unweighted=unweighted, aperture=aperture)]
     out: list[Patch] = []
     for i, level in enumerate(levels):
         lo = levels[i - 1] if i > 0 else -math.inf
@@ -236,7 +244,8 @@ def blended_patches(whole: pg.Polygon, levels: list[float], focus_x: float, shad
         values = np.zeros(len(levels))
         values[i] = 1.0
         weight = hat(levels[near], values[near])
-        out += [Patch(p, focus_x + level, shade, weight, unweighted=unweighted)
+        out += [Patch(p, focus_x + level, shade, weight, unweighted=unweighted,
+                      aperture=aperture)
                 for p in support(lo, hi) if not pg.is_empty(p)]
     return out
 

@@ -17,7 +17,13 @@ part). A `Drilled` body is a convex solid (a block, a cylinder) with bores in it
   the bore's wall, its bottom, or leaves the part (a through hole: the backlight shows).
   Each pixel is traced at s × s points (s from 1 to 3, as the hole's size in pixels
   allows), and is blurred by the depth of what it meets, through the renderer's
-  blended blur levels, so a deep wall is further out of focus than the rim.
+  blended blur levels, so a deep wall is further out of focus than the rim. The mouth
+  is the aperture it is all seen through (`Patch.aperture`): a pixel's return cone meets
+  the face where it crosses it outside the mouth, so the bore's blurred light stays
+  within the mouth (blurred by the rim's own defocus); the share of the cone that the
+  mouth passes but that the chief ray's surface does not fill (it meets the wall near the
+  rim) is left dark. Without it a flat bottom 2 mm down a Ø1 mm hole, its blur σ ≈ 30 px
+  at 2×, spilled up to +800 DN (saturating) over the face for 40 px past the rim.
 - **Light in the bore.** The coaxial light runs along the line of sight and so reaches
   whatever the camera sees: it returns albedo·coaxial·cos^p as on a face. The ring light
   reaches a point in the bore only through the mouth: its share is the view factor of the
@@ -293,9 +299,11 @@ class _BoreView:
                 return w
             return weight
 
+        rim_x = float(b.axis_point(m.axial_mm)[0])
         return blended_patches(poly, levels, self._view.focus_mm[0],
                                lambda roi: self._cut(shade, roi).copy(), hat, support,
-                               unweighted=lambda roi: self._cut(unweighted, roi).copy())
+                               unweighted=lambda roi: self._cut(unweighted, roi).copy(),
+                               aperture=(poly, rim_x))
 
     def _cut(self, a: Image, roi: Roi) -> Image:
         """The part over an ROI inside the box of an image over the box."""

@@ -114,6 +114,7 @@ def render(bodies: list[Body], view: View, blur: Blur, lighting: Lighting,
     for body, sil, visible, hiding in zip(bodies, sils, seen, front, strict=True):
         if pg.is_empty(sil):
             continue
+        apertures: dict[Hashable, _Aperture] = {}
         for patch in body.patches(view, blur, lighting, visible, fields):
             sigma_px = blur.sigma_mm(patch.depth_mm - view.focus_mm[0]) / view.pixel_mm
             reach = blur_radius_px(sigma_px) + 1.0
@@ -128,8 +129,30 @@ def render(bodies: list[Body], view: View, blur: Blur, lighting: Lighting,
                 layer = _layer(patch, pieces, roi, lighting.backlight, bool(hiding))
             else:
                 layer = _kept_layer(layers, patch, hiding, roi, lighting.backlight)
-            image = _add_blurred(image, (h, w), lighting.backlight, layer, roi, sigma_px)
+            clip = None if patch.aperture is None else _aperture(apertures, patch.aperture,
+                                                                  view, blur)
+            image = _add_blurred(image, (h, w), lighting.backlight, layer, roi, sigma_px,
+                                 clip)
     return np.full((h, w), lighting.backlight, dtype=np.float32) if image is None else image
+
+
+_Aperture = tuple[Roi, npt.NDArray[np.float32]]
+
+
+def _aperture(made: dict[Hashable, _Aperture], aperture: tuple[pg.Polygon, float],
+              view: View, blur: Blur) -> _Aperture:
+    """The share of each pixel's return cone that passes an opening (`Patch.aperture`):
+    its coverage blurred by its own defocus, over its box widened by that blur's reach
+    (zero beyond); made once per opening in `made`."""
+    poly, x_mm = aperture
+    key = (poly.tobytes(), x_mm)
+    if key not in made:
+        sigma_px = blur.sigma_mm(x_mm - view.focus_mm[0]) / view.pixel_mm
+        r = blur_radius_px(sigma_px) + 1
+        box = bounding_roi(poly)
+        roi = Roi(box.u0 - r, box.v0 - r, box.u1 + r, box.v1 + r)
+        made[key] = (roi, _blurred(coverage(poly, roi), sigma_px))
+    return made[key]
 
 
 def _kept_layer(layers: LayerCache, patch: Patch, hiding: list[pg.Polygon], roi: Roi,
@@ -220,10 +243,11 @@ def _blurred(src: npt.NDArray[np.float32], sigma_px: float, offset: float = 0.0
 
 
 def _add_blurred(image: npt.NDArray[np.float32] | None, shape: tuple[int, int],
-                 backlight: float, layer: npt.NDArray[np.float32], roi: Roi, sigma_px: float
-                 ) -> npt.NDArray[np.float32] | None:
+                 backlight: float, layer: npt.NDArray[np.float32], roi: Roi, sigma_px: float,
+                 clip: _Aperture | None = None) -> npt.NDArray[np.float32] | None:
     """The image (`shape`; None: the backlight, not yet made) with `layer` (laid on `roi`)
-    blurred and added where it falls on it.
+    blurred and added where it falls on it, times `clip` (an opening's share, zero beyond
+    its ROI) if given.
 
     Only the image pixels the blur can reach are computed (the output window: the ROI
     widened by the blur radius r, within the image). A layer whose blur reaches the whole
@@ -234,7 +258,7 @@ def _add_blurred(image: npt.NDArray[np.float32] | None, shape: tuple[int, int],
     window = Roi(max(0, roi.u0 - r), max(0, roi.v0 - r), min(w, roi.u1 + r), min(h, roi.v1 + r))
     if window.u1 <= window.u0 or window.v1 <= window.v0:
         return image
-    whole = image is None and window == Roi(0, 0, w, h)
+    whole = image is None and window == Roi(0, 0, w, h) and clip is None
     if min(layer.shape) <= _NARROW_PX:
         blurred = _spread(layer, roi, window, sigma_px)
         if whole:
@@ -244,6 +268,8 @@ def _add_blurred(image: npt.NDArray[np.float32] | None, shape: tuple[int, int],
         src = _cut(layer, roi, Roi(window.u0 - r, window.v0 - r, window.u1 + r,
                                    window.v1 + r))
         blurred = _blurred(src, sigma_px, backlight if whole else 0.0)[r:-r, r:-r]
+    if clip is not None:
+        blurred = blurred * _cut(clip[1], clip[0], window)
     if whole:
         return blurred  # a view of the filter's output, not a copy
     if image is None:
