@@ -155,6 +155,18 @@ def _aperture(made: dict[Hashable, _Aperture], aperture: tuple[pg.Polygon, float
     return made[key]
 
 
+def _share_over(clip: _Aperture, window: Roi) -> npt.NDArray[np.float32]:
+    """An opening's share over `window`: zero where its ROI does not reach."""
+    roi, share = clip
+    out = np.zeros(window.shape, dtype=np.float32)
+    u0, v0 = max(roi.u0, window.u0), max(roi.v0, window.v0)
+    u1, v1 = min(roi.u1, window.u1), min(roi.v1, window.v1)
+    if u1 > u0 and v1 > v0:
+        out[v0 - window.v0:v1 - window.v0, u0 - window.u0:u1 - window.u0] = \
+            share[v0 - roi.v0:v1 - roi.v0, u0 - roi.u0:u1 - roi.u0]
+    return out
+
+
 def _kept_layer(layers: LayerCache, patch: Patch, hiding: list[pg.Polygon], roi: Roi,
                 backlight: float) -> npt.NDArray[np.float32]:
     """The patch's layer over the ROI, from `layers` or made for it from the patch's
@@ -269,7 +281,7 @@ def _add_blurred(image: npt.NDArray[np.float32] | None, shape: tuple[int, int],
                                    window.v1 + r))
         blurred = _blurred(src, sigma_px, backlight if whole else 0.0)[r:-r, r:-r]
     if clip is not None:
-        blurred = blurred * _cut(clip[1], clip[0], window)
+        blurred = blurred * _share_over(clip, window)
     if whole:
         return blurred  # a view of the filter's output, not a copy
     if image is None:

@@ -63,6 +63,7 @@ MIN_BLOB_PX = 20  # a blob of fewer pixels is a speck, not a hole
 BLOB_SMOOTHING_PX = 1.5  # Gaussian before the Otsu threshold that finds the start
 REJECT_SIGMAS = 3.0
 REJECT_FLOOR_PX = 0.05  # never reject closer to the fit than this
+TROUGH_SHARE = 0.2  # a trough inside the rim this much of the step below the plateau
 SHOULDER_PX = 1.5  # and reject this much of the rim either side of a rejected point
 ELLIPSE_SIGNIFICANCE = 1e-3  # the F-test's level for keeping an ellipse over a circle
 CIRCLE_KEEPS = 0.9  # a circle keeping fewer of the points than this share of the ellipse's
@@ -419,10 +420,12 @@ def _locate(patch: npt.NDArray[np.float32], rays: _Rays, centre_r: FloatArray,
     values = rays.sample(patch, radii)
     inner = values[:, :p].mean(axis=1)
     outer = values[:, -p:].mean(axis=1)
+    inner, trough = _trough(values, inner, outer, sign, p, n_in)
     step = outer - inner
     ok &= np.isfinite(step) & (sign * step >= threshold)
     safe = np.where(ok, step, 1.0)
     f = (outer[:, None] - values[:, p:-p]) / safe[:, None]
+    f = np.where(np.arange(f.shape[1])[None, :] < trough[:, None], 1.0, f)
     r = radii[:, p:-p]
     ra = r0 - w_in
     # trapezoid rule for ∫ f r dr over the window
@@ -436,6 +439,25 @@ def _locate(patch: npt.NDArray[np.float32], rays: _Rays, centre_r: FloatArray,
     spread = np.sum(drop * (mids - located[:, None]) ** 2, axis=1) / np.where(
         np.abs(weight) > 1e-9, weight, np.nan)
     return _Located(np.where(ok, located, np.nan), step, spread)
+
+
+def _trough(values: FloatArray, inner: FloatArray, outer: FloatArray, sign: float, p: int,
+            n_in: int) -> tuple[FloatArray, npt.NDArray[np.intp]]:
+    """The level inside the rim, and from which window sample (H1) integrates, per ray.
+
+    A blind hole's lit bottom, seen through the mouth, is clipped by it: the bottom's
+    blurred light falls towards the rim, so just inside it lies a trough darker than the
+    bottom, and the inner plateau reads the slope, not the level at the rim. Where the
+    inner side's extreme of the hole's sign lies beyond the plateau by more than
+    `TROUGH_SHARE` of the step, the level inside is the trough's, and the window starts
+    there (f = 1 before it). Elsewhere (a step between two plateaus) nothing changes."""
+    side = sign * values[:, p:p + n_in + 1]  # the inner window, the hole's side low
+    filled = np.where(np.isfinite(side), side, np.inf)
+    at = np.argmin(filled, axis=1)
+    low = filled[np.arange(filled.shape[0]), at]
+    deep = (sign * inner - low) > TROUGH_SHARE * (sign * outer - low)
+    deep &= np.isfinite(low)
+    return np.where(deep, sign * low, inner), np.where(deep, at, 0)
 
 
 def _second_window(spread: FloatArray) -> tuple[float, float]:
@@ -557,6 +579,37 @@ def _ray_pass(patch: npt.NDArray[np.float32], rays: _Rays, band: tuple[FloatArra
     return _Pass(rays, final, sigma)
 
 
+_OTHER: dict[HolePolarity, HolePolarity] = {"dark": "bright", "bright": "dark"}
+
+
+def _outer_rim(patch: npt.NDArray[np.float32], rays: _Rays,
+               band: tuple[FloatArray, FloatArray], kinds: tuple[HolePolarity, ...],
+               threshold: float, scale: float) -> tuple[HolePolarity, _Pass]:
+    """The first pass of each polarity in `kinds` that finds a rim; the outermost (by the
+    median radius) when both do. The rim bounds the lit face: a blind hole's bottom, lit
+    and seen through the mouth, may be brighter than the face around it (it faces the
+    coaxial light squarer), so the start shows "bright" and the bottom's own edge, inside
+    the rim, is a bright-to-dark step; the mouth's edge is the dark-to-face step beyond it."""
+    passes: list[tuple[float, HolePolarity, _Pass]] = []
+    error: NoHoleError | None = None
+    for kind in kinds:
+        try:
+            p = _ray_pass(patch, rays, band, 1.0 if kind == "dark" else -1.0, threshold,
+                          scale)
+        except NoHoleError as e:
+            error = error or e
+            continue
+        radius = p.located.radius[np.isfinite(p.located.radius)]
+        if radius.size >= max(MIN_RIM_SHARE * rays.theta.size, 6):
+            passes.append((float(np.median(radius)), kind, p))
+    if not passes:
+        if error is not None:
+            raise error
+        _enough(np.zeros(rays.theta.size, dtype=bool), rays.theta.size, "the rim was located")
+    _, kind, best = max(passes, key=lambda t: t[0])
+    return kind, best
+
+
 def _points(p: _Pass, found: BoolArray) -> tuple[FloatArray, FloatArray]:
     """The rim points (patch pixels) on the rays that found the rim."""
     radius, theta = p.located.radius[found], p.rays.theta[found]
@@ -618,15 +671,17 @@ def find_hole(
     threshold = min_contrast * scale
     radius = None if expected_diameter_px is None else expected_diameter_px / 2
     origin = _find_start(patch, local, polarity, radius, 0.5 * threshold, scale)
-    sign = 1.0 if origin.polarity == "dark" else -1.0
     theta = np.arange(rays, dtype=np.float64) * (2 * math.pi / rays)
     if origin.radius is not None:
         low = np.full(rays, max(0.0, 0.4 * origin.radius))
         high = np.full(rays, 2.0 * origin.radius + STEP_PX)
     else:
         low, high = np.zeros(rays), np.full(rays, math.hypot(rows, cols))
-    first = _ray_pass(patch, _Rays(origin.u, origin.v, theta), (low, high), sign,
-                      0.5 * threshold, scale)
+    kind, first = _outer_rim(patch, _Rays(origin.u, origin.v, theta), (low, high),
+                             (origin.polarity,) if polarity is not None else
+                             (origin.polarity, _OTHER[origin.polarity]),
+                             0.5 * threshold, scale)
+    sign = 1.0 if kind == "dark" else -1.0
     found = np.isfinite(first.located.radius)
     _enough(found, rays, "the rim was located")
     u, v = _points(first, found)
@@ -639,7 +694,7 @@ def find_hole(
     second = _ray_pass(patch, again, (np.maximum(expected - margin, 0.0), expected + margin),
                        sign, 0.5 * threshold, scale)
     image_c = image_centre(grey) if centre is None else centre
-    return _result(second, image_c, (u_off, v_off), origin.polarity, threshold, scale)
+    return _result(second, image_c, (u_off, v_off), kind, threshold, scale)
 
 
 def _result(p: _Pass, image_c: tuple[float, float], offset: tuple[int, int],
