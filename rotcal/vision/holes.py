@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import cv2
 import numpy as np
@@ -63,7 +63,9 @@ MIN_BLOB_PX = 20  # a blob of fewer pixels is a speck, not a hole
 BLOB_SMOOTHING_PX = 1.5  # Gaussian before the Otsu threshold that finds the start
 REJECT_SIGMAS = 3.0
 REJECT_FLOOR_PX = 0.05  # never reject closer to the fit than this
-TROUGH_SHARE = 0.2  # a trough inside the rim this much of the step below the plateau
+TROUGH_SHARE = 0.05  # a trough inside the rim this much of the step below the plateau
+TREND_PX = 5.0  # the inside level's fall towards such a trough: a parabola over this length
+FIRST_GAP_PX = 2.0  # the rim's blur σ assumed before the first window measures it
 SHOULDER_PX = 1.5  # and reject this much of the rim either side of a rejected point
 ELLIPSE_SIGNIFICANCE = 1e-3  # the F-test's level for keeping an ellipse over a circle
 CIRCLE_KEEPS = 0.9  # a circle keeping fewer of the points than this share of the ellipse's
@@ -404,7 +406,7 @@ class _Located:
 
 
 def _locate(patch: npt.NDArray[np.float32], rays: _Rays, centre_r: FloatArray,
-            half_window: float, sign: float, threshold: float) -> _Located:
+            half_window: float, sign: float, threshold: float, gap_px: float) -> _Located:
     """Step 3: (H1) on every ray whose window and plateaus lie inside the patch. Towards the
     centre the window stops short of it (a small hole's bore is narrower than the window)."""
     p = round(PLATEAU_PX / SAMPLE_PX)
@@ -420,19 +422,26 @@ def _locate(patch: npt.NDArray[np.float32], rays: _Rays, centre_r: FloatArray,
     values = rays.sample(patch, radii)
     inner = values[:, :p].mean(axis=1)
     outer = values[:, -p:].mean(axis=1)
-    inner, trough = _trough(values, inner, outer, sign, p, n_in)
-    step = outer - inner
-    ok &= np.isfinite(step) & (sign * step >= threshold)
-    safe = np.where(ok, step, 1.0)
-    f = (outer[:, None] - values[:, p:-p]) / safe[:, None]
-    f = np.where(np.arange(f.shape[1])[None, :] < trough[:, None], 1.0, f)
     r = radii[:, p:-p]
     ra = r0 - w_in
-    # trapezoid rule for ∫ f r dr over the window
-    integral = np.sum((f[:, 1:] * r[:, 1:] + f[:, :-1] * r[:, :-1]) / 2, axis=1) * SAMPLE_PX
-    squared = ra * ra + 2 * integral
-    located = np.sqrt(np.where(squared > 0, squared, np.nan))
-    ok &= np.isfinite(located) & (located > ra) & (located < r0 + w_out)
+    leak = np.zeros_like(values)
+    for _ in range(2):  # a trough's second time: the face's blur inside it taken out
+        inside = _inside_level(values, radii, inner, outer, sign, p, n_in, gap_px, leak)
+        step = outer - inside.foot
+        good = ok & np.isfinite(step) & (sign * step >= threshold)
+        span = outer[:, None] - inside.level
+        safe = np.where(good[:, None] & (sign * span > 0), span, 1.0)
+        f = (outer[:, None] - values[:, p:-p]) / safe
+        f = np.where(np.arange(f.shape[1])[None, :] < inside.start[:, None], 1.0, f)
+        # trapezoid rule for ∫ f r dr over the window
+        integral = np.sum((f[:, 1:] * r[:, 1:] + f[:, :-1] * r[:, :-1]) / 2,
+                          axis=1) * SAMPLE_PX
+        squared = ra * ra + 2 * integral
+        located = np.sqrt(np.where(squared > 0, squared, np.nan))
+        if not np.any(good & inside.trough):
+            break
+        leak = _mirrored(f, r, radii, located)
+    ok = good & np.isfinite(located) & (located > ra) & (located < r0 + w_out)
     drop = -np.diff(f, axis=1)
     mids = (r[:, 1:] + r[:, :-1]) / 2
     weight = np.sum(drop, axis=1)
@@ -441,23 +450,80 @@ def _locate(patch: npt.NDArray[np.float32], rays: _Rays, centre_r: FloatArray,
     return _Located(np.where(ok, located, np.nan), step, spread)
 
 
-def _trough(values: FloatArray, inner: FloatArray, outer: FloatArray, sign: float, p: int,
-            n_in: int) -> tuple[FloatArray, npt.NDArray[np.intp]]:
-    """The level inside the rim, and from which window sample (H1) integrates, per ray.
+class _Inside(NamedTuple):
+    foot: FloatArray  # the level inside at the step's foot (the plateau's, or a trough's)
+    level: FloatArray  # the level inside under each window sample
+    start: npt.NDArray[np.intp]  # the window sample (H1) integrates from (f = 1 before it)
+    trough: BoolArray  # the rays whose inside dips into a trough
+
+
+def _inside_level(values: FloatArray, radii: FloatArray, inner: FloatArray,
+                  outer: FloatArray, sign: float, p: int, n_in: int, gap_px: float,
+                  leak: FloatArray) -> _Inside:
+    """The level inside the rim, per ray.
 
     A blind hole's lit bottom, seen through the mouth, is clipped by it: the bottom's
-    blurred light falls towards the rim, so just inside it lies a trough darker than the
-    bottom, and the inner plateau reads the slope, not the level at the rim. Where the
+    blurred light falls towards the rim (to about half at the rim: the share of each
+    pixel's cone that the wall does not take), so just inside it lies a trough, where that
+    fall meets the face's own blurred edge, and the inner plateau reads neither. Where the
     inner side's extreme of the hole's sign lies beyond the plateau by more than
-    `TROUGH_SHARE` of the step, the level inside is the trough's, and the window starts
-    there (f = 1 before it). Elsewhere (a step between two plateaus) nothing changes."""
+    `TROUGH_SHARE` of the step, the level inside follows the fall (`_fall`) across the rim,
+    and the window starts where the fall was read; the trough's own level, from the trough
+    on, where the inside does not fall towards the face. Elsewhere (a step between two
+    plateaus) the level is the plateau's."""
     side = sign * values[:, p:p + n_in + 1]  # the inner window, the hole's side low
     filled = np.where(np.isfinite(side), side, np.inf)
     at = np.argmin(filled, axis=1)
-    low = filled[np.arange(filled.shape[0]), at]
-    deep = (sign * inner - low) > TROUGH_SHARE * (sign * outer - low)
-    deep &= np.isfinite(low)
-    return np.where(deep, sign * low, inner), np.where(deep, at, 0)
+    rows = np.arange(filled.shape[0])
+    low = filled[rows, at]
+    trough = (sign * inner - low) > TROUGH_SHARE * (sign * outer - low)
+    trough &= np.isfinite(low)
+    end = np.maximum(p + at - round(gap_px / SAMPLE_PX), round(TREND_PX / SAMPLE_PX))
+    fall, falls = _fall(values, radii, outer, sign, p, end, leak)
+    level = np.where(trough[:, None],
+                     sign * np.where(falls[:, None], fall, low[:, None]), inner[:, None])
+    start = np.where(falls, np.maximum(end - p, 0), at)
+    return _Inside(np.where(trough, sign * low, inner), level,
+                   np.where(trough, start, 0), trough)
+
+
+def _fall(values: FloatArray, radii: FloatArray, outer: FloatArray, sign: float, p: int,
+          end: npt.NDArray[np.intp], leak: FloatArray) -> tuple[FloatArray, BoolArray]:
+    """The inside light's fall towards the rim (the hole's sign low) under each window
+    sample from `end` (a column of `values`, the rim's blur σ inside the trough) on, and
+    the rays where it falls: a parabola through the `TREND_PX` of samples that end there
+    (clear of most of the face's blur; what that blur still lends them, `leak`, taken
+    out), carried on outwards and never rising (the light the wall lets pass only wanes)."""
+    rows = np.arange(values.shape[0])
+    cols = end[:, None] - np.arange(round(TREND_PX / SAMPLE_PX) + 1)[None, :]
+    x = radii[rows[:, None], cols] - radii[rows, end][:, None]  # ≤ 0, from the segment's end
+    kept = 1.0 - leak[rows[:, None], cols]  # the share of each cone the face does not take
+    y = sign * (outer[:, None] - (outer[:, None] - values[rows[:, None], cols]) / kept)
+    powers = x[:, :, None] ** np.arange(3)[None, None, :]  # 1, x, x²
+    normal = np.einsum("rki,rkj->rij", powers, powers)
+    fine = np.all(np.isfinite(y), axis=1)
+    rhs = np.einsum("rki,rk->ri", powers, np.where(fine[:, None], y, 0.0))
+    coef = np.linalg.solve(normal, rhs[:, :, None])[:, :, 0]
+    xr = radii[:, p:-p] - radii[rows, end][:, None]
+    fall = coef[:, :1] + coef[:, 1:2] * xr + coef[:, 2:] * xr**2
+    fall = np.minimum.accumulate(np.where(xr >= 0, fall, np.inf), axis=1)
+    return fall, fine & (coef[:, 1] < 0)
+
+
+def _mirrored(f: FloatArray, r: FloatArray, radii: FloatArray, located: FloatArray
+              ) -> FloatArray:
+    """The face's blurred share inside the rim under each of `radii` (per ray; `f` sampled
+    at `r`): f at the mirror image about the rim located (a blurred edge is symmetric:
+    what the face lacks at r_e + x, its blur lends at r_e − x); 0 from the rim out and
+    where none is located, and at most a half."""
+    at = (2 * located[:, None] - radii - r[:, :1]) / SAMPLE_PX
+    at = np.where(np.isfinite(at), np.clip(at, 0, f.shape[1] - 1), f.shape[1] - 1)
+    i = np.minimum(at.astype(np.intp), f.shape[1] - 2)
+    w = at - i
+    rows = np.arange(f.shape[0])[:, None]
+    mirror = (1 - w) * f[rows, i] + w * f[rows, i + 1]
+    inside = radii < located[:, None]
+    return np.where(inside & np.isfinite(mirror), np.clip(mirror, 0.0, 0.5), 0.0)
 
 
 def _second_window(spread: FloatArray) -> tuple[float, float]:
@@ -572,10 +638,10 @@ def _ray_pass(patch: npt.NDArray[np.float32], rays: _Rays, band: tuple[FloatArra
             f"(the steps along the rays are {typical:.4g} grey levels at the median, "
             f"{threshold:.4g} needed; {scale_words(scale)})")
     centre_r = low + where * 2 * SAMPLE_PX
-    first = _locate(patch, rays, centre_r, FIRST_WINDOW_PX, sign, threshold)
+    first = _locate(patch, rays, centre_r, FIRST_WINDOW_PX, sign, threshold, FIRST_GAP_PX)
     sigma, window = _second_window(first.spread[np.isfinite(first.radius)])
     guide = np.where(np.isfinite(first.radius), first.radius, centre_r)
-    final = _locate(patch, rays, guide, window, sign, threshold)
+    final = _locate(patch, rays, guide, window, sign, threshold, sigma)
     return _Pass(rays, final, sigma)
 
 

@@ -287,28 +287,32 @@ def test_a_hole_in_a_window_is_offset_from_the_whole_image_s_centre() -> None:
     assert part.diameter_px == pytest.approx(whole.diameter_px, abs=1e-6)
 
 
-def test_a_blind_holes_rim_is_the_mouth_not_its_lit_bottom() -> None:
-    """A blind hole drilled along the view into a face turned 15° from it (Ø0.4 mm, 1.2 mm
-    deep, rendered at 4×): its flat bottom, square to the coaxial light, is as bright as
-    the face (2878 against 2905 DN), and its blurred edge, clipped by the mouth,
-    leaves a dark trough just inside the rim. The rim found is the mouth's edge, not the
-    bottom's (which lies some 10 px inside it); before, the start read "bright" and no rim
-    was found."""
+@pytest.mark.parametrize(("turn_deg", "diameter_mm", "depth_mm"),
+                         [(15.0, 0.4, 1.2), (20.0, 1.0, 2.0)])
+def test_a_blind_holes_rim_is_the_mouth_not_its_lit_bottom(
+        turn_deg: float, diameter_mm: float, depth_mm: float) -> None:
+    """A blind hole drilled along the view into a face turned from it (rendered at 4×):
+    its flat bottom, square to the coaxial light, is about as bright as the face, and its
+    blurred light, clipped by the mouth, falls towards the rim and leaves a dark trough
+    just inside it. The rim found is the mouth's edge, not the bottom's, and its diameter
+    is not pushed out by the trough: on e8d4513's code the Ø1 mm hole's rim was not found
+    ("no round rim"); with the trough's level as the level inside, +0.79 % and +0.43 %;
+    with the bottom's fall carried across the rim, −0.17 % and −0.12 %."""
     from tests.drivers.virtual.scenes import machine, scene_text
     from tests.drivers.virtual.test_holes import PX_MM, inclined, look_at_hole
     from tests.drivers.virtual.test_holes import hole as scene_hole
 
     part = ('[[objects]]\nkind = "cuboid"\nname = "plate"\ntexture_rms = 0.03\n'
-            "size = [5.0, 20.0, 10.0]\nyaw_deg = -15.0\n"
-            + scene_hole(diameter=0.4, entry="[-2.5, 0.0, 5.0]", direction=inclined(15.0),
-                         depth="1.2"))
+            f"size = [5.0, 20.0, 10.0]\nyaw_deg = {-turn_deg}\n"
+            + scene_hole(diameter=diameter_mm, entry="[-2.5, 0.0, 5.0]",
+                         direction=inclined(turn_deg), depth=f"{depth_mm}"))
     pixels = look_at_hole(machine(scene_text(part)), "h")  # 4×: 4.6 µm pixels
     rows, cols = pixels.shape
-    true_d = 0.4 / PX_MM
+    true_d = diameter_mm / PX_MM
     assert pixels[rows // 2, cols // 2] > 0.95 * np.median(pixels[:, :20])  # a lit bottom
     found = find_hole(pixels, start=((cols - 1) / 2, (rows - 1) / 2),
                       expected_diameter_px=true_d, full_scale_level=TWELVE_BIT)
     assert found.polarity == "dark"
-    assert found.centre_u_px == pytest.approx((cols - 1) / 2, abs=0.15)
-    assert found.centre_v_px == pytest.approx((rows - 1) / 2, abs=0.15)
-    assert found.diameter_px == pytest.approx(true_d, rel=0.015)
+    assert found.centre_u_px == pytest.approx((cols - 1) / 2, abs=0.1)
+    assert found.centre_v_px == pytest.approx((rows - 1) / 2, abs=0.1)
+    assert found.diameter_px == pytest.approx(true_d, rel=0.005)
