@@ -97,9 +97,11 @@ PART_NAME = "part"
 
 
 def fine_band_max_diameter_mm(decimation: int) -> float:
-    """The largest nominal hole measure_holes.mprog still focuses on its band for, on a
-    sensor decimated `decimation` times (1.51 mm at full resolution, 1.42 mm at 2×):
-    above it the program keeps its coarse focus, on a strip of columns the frame's height."""
+    """The largest nominal hole with FINE_BAND_ROWS rows of band above its rim where the
+    camera stands at it, on a sensor decimated `decimation` times (1.51 mm at full
+    resolution, 1.42 mm at 2×). The drawn scenes keep to it. measure_holes.mprog once
+    kept its strip's coarse focus above it; it now lifts the camera up the part for a
+    band under 96 rows, so the bound only keeps the draws as the benchmark first drew them."""
     k = _CAMERA.pixel_size * decimation
     return 2.0 * (FIELD_HALF_HEIGHT_MM - FINE_BAND_ROWS * k - RIM_GAP_MM)
 
