@@ -18,7 +18,7 @@ measures the others, and shows why they are left out here (docs/calibration.md, 
 - a compound lean: its diameter, the rim's width across the drill's image, errs by 1.9 µm
   RMS over 109 such holes, up to 10 µm;
 - a blind hole: its flat bottom faces the camera and returns the light as the face does;
-  18 of 237 still abort in the benchmark (16 at the strip's coarse focus, all leaning
+  18 of 237 still abort in the benchmark (15 at the strip's coarse focus, all leaning
   25–30° round the part);
 - a rim near the fine focus band: the program starts the band 0.08 mm above D/(2 cos ε)
   for a rim leaning ε along the part; here each rim stays 20 µm further below it.
@@ -52,9 +52,9 @@ OPTIONS = HoleOptions(holes=HOLES, compound_share=0.0, blind=False, band_clear_m
 SIDEWAYS_UM, UP_UM = 25.0, 10.0
 """|error| bounds on the table frame's x and y (across the axis), and on z (up it). Where
 they come from: bench_measure_holes (the default scene, full resolution) shows 7.9 µm at
-most; the 50-scene benchmark's through holes (2×) 18.3 µm in x, 20.2 µm in y (tilted axes
+most; the 50-scene benchmark's through holes (2×) 13.4 µm in x, 24.0 µm in y (tilted axes
 included) and 8.7 µm in z. Across the axis the error is mostly the focus's depth along the
-view (4.0 µm RMS in that benchmark, the rim's centre across the view 0.5 µm); z keeps a
+view (3.6 µm RMS in that benchmark, the rim's centre across the view 0.5 µm); z keeps a
 tighter bound: the default scene's 5.3 µm and a rim's bend on a curved face leaning ε
 along it, −(r²/8R)·tan ε (under 7 µm for these holes)."""
 DIAMETER_UM = 8.0
