@@ -158,13 +158,9 @@ def _aperture(made: dict[Hashable, _Aperture], aperture: tuple[pg.Polygon, float
 def _share_over(clip: _Aperture, window: Roi) -> npt.NDArray[np.float32]:
     """An opening's share over `window`: zero where its ROI does not reach."""
     roi, share = clip
-    out = np.zeros(window.shape, dtype=np.float32)
-    u0, v0 = max(roi.u0, window.u0), max(roi.v0, window.v0)
-    u1, v1 = min(roi.u1, window.u1), min(roi.v1, window.v1)
-    if u1 > u0 and v1 > v0:
-        out[v0 - window.v0:v1 - window.v0, u0 - window.u0:u1 - window.u0] = \
-            share[v0 - roi.v0:v1 - roi.v0, u0 - roi.u0:u1 - roi.u0]
-    return out
+    if roi.u1 <= window.u0 or window.u1 <= roi.u0 or roi.v1 <= window.v0 or window.v1 <= roi.v0:
+        return np.zeros(window.shape, dtype=np.float32)
+    return _cut(share, roi, window)
 
 
 def _kept_layer(layers: LayerCache, patch: Patch, hiding: list[pg.Polygon], roi: Roi,

@@ -648,6 +648,11 @@ def _ray_pass(patch: npt.NDArray[np.float32], rays: _Rays, band: tuple[FloatArra
 _OTHER: dict[HolePolarity, HolePolarity] = {"dark": "bright", "bright": "dark"}
 
 
+def _sign(kind: HolePolarity) -> float:
+    """+1 for a dark bore on a lit face, −1 for a bright (backlit) one: the step's sign."""
+    return 1.0 if kind == "dark" else -1.0
+
+
 def _outer_rim(patch: npt.NDArray[np.float32], rays: _Rays,
                band: tuple[FloatArray, FloatArray], kinds: tuple[HolePolarity, ...],
                threshold: float, scale: float) -> tuple[HolePolarity, _Pass]:
@@ -660,8 +665,7 @@ def _outer_rim(patch: npt.NDArray[np.float32], rays: _Rays,
     error: NoHoleError | None = None
     for kind in kinds:
         try:
-            p = _ray_pass(patch, rays, band, 1.0 if kind == "dark" else -1.0, threshold,
-                          scale)
+            p = _ray_pass(patch, rays, band, _sign(kind), threshold, scale)
         except NoHoleError as e:
             error = error or e
             continue
@@ -747,7 +751,7 @@ def find_hole(
                              (origin.polarity,) if polarity is not None else
                              (origin.polarity, _OTHER[origin.polarity]),
                              0.5 * threshold, scale)
-    sign = 1.0 if kind == "dark" else -1.0
+    sign = _sign(kind)
     found = np.isfinite(first.located.radius)
     _enough(found, rays, "the rim was located")
     u, v = _points(first, found)
