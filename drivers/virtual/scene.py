@@ -149,6 +149,30 @@ class ErrorSpec(Spec):
     pixel_noise: bool = True  # shot and read noise
 
 
+Spread = Annotated[float, Field(ge=0.0, le=REACH_MM)]  # mm, a draw's half-width or σ
+
+
+class ObjectDrawSpec(Spec):
+    """How one artifact varies between `rotcal simulate`'s trials (docs/simulate.md)."""
+
+    position_mm: tuple[Spread, Spread] = (0.0, 0.0)  # half-width, uniform about the stated
+    yaw_deg: Annotated[float, Field(ge=0.0, le=180.0)] = 0.0  # half-width, uniform
+    size_u_mm: tuple[Spread, ...] | None = None  # σ of each stated dimension, normal
+
+
+class SimulateSpec(Spec):
+    """`[simulate]`: which sources `rotcal simulate` draws afresh for each trial, and how
+    (docs/simulate.md). The run's own noise is always drawn; the rest as stated here. The
+    virtual machine itself never reads this table."""
+
+    machine: bool = True  # a new machine_seed each trial: every [errors] source redrawn
+    axis_origin_mm: tuple[Spread, Spread, Spread] = (0.0, 0.0, 0.0)  # half-widths, uniform
+    axis_tilt_deg: Annotated[float, Field(ge=0.0, le=MAX_TILT_DEG)] = 0.0  # up to, any way
+    objects: dict[str, ObjectDrawSpec] = Field(default_factory=dict)  # by the object's name
+    # a reported value's name -> the truth it is compared with (rotcal/simulate/truths.py)
+    truth: dict[str, str] = Field(default_factory=dict)
+
+
 Seed = Annotated[int, Field(ge=0, lt=2 ** 63)]
 
 
@@ -162,6 +186,7 @@ class SceneSpec(Spec):
     light: LightSpec = LightSpec()
     errors: ErrorSpec = ErrorSpec()
     objects: tuple[dict[str, Any], ...] = ()
+    simulate: SimulateSpec = SimulateSpec()
 
 
 @dataclass(frozen=True)
@@ -235,6 +260,21 @@ def _check_layout(spec: SceneSpec, objects: tuple[ArtifactSpec, ...], fail: Fail
                      f"(objects[{j}]) on the table")
 
 
+def _check_simulate(draws: SimulateSpec, objects: tuple[ArtifactSpec, ...],
+                    fail: Fail) -> None:
+    """`[simulate.objects.NAME]` names an artifact of the scene, and gives each of its
+    dimensions an uncertainty if any."""
+    by_name = {o.name: o for o in objects}
+    for name, spec in draws.objects.items():
+        if name not in by_name:
+            known = ", ".join(repr(n) for n in by_name) or "none"
+            fail(f"simulate.objects.{name}", f"no object of that name (the scene's: {known})")
+        size = getattr(by_name[name], "size", ())
+        if spec.size_u_mm is not None and len(spec.size_u_mm) != len(size):
+            fail(f"simulate.objects.{name}.size_u_mm",
+                 f"has {len(spec.size_u_mm)} values; {name!r} has {len(size)} dimensions")
+
+
 def parse_scene(text: str, source: str = "<scene>") -> Scene:
     """Check a scene given as TOML text; `source` names it in messages."""
 
@@ -251,6 +291,7 @@ def parse_scene(text: str, source: str = "<scene>") -> Scene:
         fail(*first_error(exc))
     objects = _parse_objects(spec.objects, fail)
     _check_layout(spec, objects, fail)
+    _check_simulate(spec.simulate, objects, fail)
     return Scene(spec=spec, objects=objects, source=source, text=text)
 
 

@@ -72,6 +72,15 @@ pixel_size_tolerance = 0.001  # relative bound of true k against nominal
 camera_roll_deg = 0.02        # bound of the sensor's roll about the optical axis
 pixel_noise = true            # shot and read noise
 
+[simulate]                    # what `rotcal simulate` draws afresh for each trial; the
+                              # virtual machine never reads it (docs/simulate.md)
+machine = true                # a new machine_seed each trial: every [errors] source redrawn
+axis_origin_mm = [0.0, 0.0, 0.0]  # half-widths of a uniform draw about [axis] origin
+axis_tilt_deg = 0.0           # above 0: the axis tilts from +Z by up to this, any azimuth
+objects = {}                  # by name, e.g. block = { position_mm = [3.0, 3.0],
+                              # yaw_deg = 0.1, size_u_mm = [0.0005, 0.0, 0.0005] }
+truth = {}                    # a reported value's name = its truth, e.g. X0 = "axis.origin.x"
+
 [[objects]]                   # artifacts standing on the table; repeat for more
 kind = "cuboid"               # also "gauge_block" and "cylinder" (a pin)
 name = "block"                # unique; defaults: "block", "gauge", "pin"

@@ -19,7 +19,8 @@ from rotcal.shutdown import (
     stop_raising,
 )
 
-SUBCOMMANDS = ("check", "run", "report", "edge", "hole", "focus", "sim", "camera")
+SUBCOMMANDS = ("check", "run", "simulate", "report", "edge", "hole", "focus", "sim",
+               "camera")
 
 
 def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:

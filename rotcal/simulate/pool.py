@@ -1,0 +1,94 @@
+"""Where the trials run: a pool of local worker processes, or a Dask distributed cluster.
+
+Either way the job (program text, scene, configuration) goes to each worker once, when
+the worker is readied (`trials.prepare`: the local pool's initializer, a Dask worker
+plugin), and each trial is then one task carrying its seed alone. Results are handed to
+`on_result` as they finish, in whatever order. A trial on a worker that dies is run again:
+the local pool is rebuilt and given the trials it had not finished; Dask's scheduler moves
+a dead worker's task to another worker itself.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import signal
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+
+from rotcal.simulate import trials
+from rotcal.simulate.trials import Job, TrialResult
+
+OnResult = Callable[[TrialResult], None]
+MAX_BROKEN_POOLS = 3  # pools lost without a trial finished, before the run gives up
+
+
+class PoolError(Exception):
+    """The trials could not be run; the message says why."""
+
+
+def _ready_local_worker(job: Job) -> None:
+    """A local worker: readied once; Ctrl-C is the parent's to handle (it stops handing
+    out trials and keeps the finished ones), so a worker's trial is never cut short by it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    trials.prepare(job)
+
+
+def run_local(job: Job, seeds: Sequence[int], workers: int, on_result: OnResult) -> None:
+    """Every seed's trial on `workers` local processes."""
+    remaining = set(seeds)
+    broken = 0
+    while remaining:
+        finished_before = len(remaining)
+        try:
+            _one_pool(job, sorted(remaining), workers, on_result, remaining)
+        except BrokenProcessPool:
+            broken = broken + 1 if len(remaining) == finished_before else 1
+            if broken >= MAX_BROKEN_POOLS:
+                raise PoolError(f"worker processes died {broken} times in a row without a "
+                                f"trial finished; {len(remaining)} trials not run") from None
+
+
+def _one_pool(job: Job, seeds: list[int], workers: int, on_result: OnResult,
+              remaining: set[int]) -> None:
+    pool = ProcessPoolExecutor(workers, initializer=_ready_local_worker, initargs=(job,))
+    futures: list[Future[TrialResult]] = [pool.submit(trials.run_trial, s) for s in seeds]
+    try:
+        for future in as_completed(futures):
+            result = future.result()
+            remaining.discard(result.seed)
+            on_result(result)
+    except BaseException as exc:
+        pool.shutdown(wait=False, cancel_futures=True)
+        if not isinstance(exc, BrokenProcessPool):
+            _keep_running(futures, remaining, on_result)
+        raise
+    finally:
+        pool.shutdown(wait=True)
+
+
+def _keep_running(futures: Sequence[Future[TrialResult]], remaining: set[int],
+                  on_result: OnResult) -> None:
+    """On an interrupt: the trials already under way run to their end and are kept."""
+    for future in futures:
+        if future.cancelled():
+            continue
+        try:
+            result = future.result()
+        except BaseException:  # a trial lost here is run on resuming
+            continue
+        if result.seed in remaining:
+            remaining.discard(result.seed)
+            on_result(result)
+
+
+def job_digest(job: Job) -> str:
+    return hashlib.sha256(json.dumps(job.identity(), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def run_dask(job: Job, seeds: Sequence[int], address: str, on_result: OnResult) -> None:
+    """Every seed's trial as a task on the Dask cluster whose scheduler is at `address`."""
+    from rotcal.simulate import dask_cluster  # Dask only when asked for
+
+    dask_cluster.run(job, seeds, address, on_result, job_digest(job))
