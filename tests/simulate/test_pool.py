@@ -1,0 +1,56 @@
+"""The local pool: every trial once, a dead worker's trial run again, an interrupt keeping
+what finished. The trials here are stand-ins (the worker processes are forked, so they run
+this module's `_trial`); tests/cli/test_cli_simulate.py runs real ones, Dask's included."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from rotcal.simulate import pool, trials
+from rotcal.simulate.trials import Job, TrialResult
+
+JOB = Job("p", "p.mprog", {"p.mprog": ""}, "", "s.toml", (), 1, {})
+DEATHS = Path(os.environ.get("TMPDIR", "/tmp"))
+
+
+def _trial(seed: int) -> TrialResult:
+    """Seed 3's first run kills its worker (a marker file says it happened)."""
+    marker = Path(os.environ["ROTCAL_TEST_MARKER"])
+    if seed == 3 and not marker.exists():
+        marker.write_text("died", "utf-8")
+        os._exit(1)
+    return TrialResult(seed, True, 0, values={"v": float(seed)}, wall_s=os.getpid())
+
+
+@pytest.fixture
+def stand_in(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
+    marker = tmp_path / "died"
+    monkeypatch.setenv("ROTCAL_TEST_MARKER", str(marker))
+    monkeypatch.setattr(trials, "run_trial", _trial)
+    monkeypatch.setattr(trials, "prepare", lambda job: None)
+    return marker
+
+
+def test_a_dead_worker_s_trial_runs_again(stand_in: Path) -> None:
+    got: list[TrialResult] = []
+    pool.run_local(JOB, range(1, 7), 2, got.append)
+    assert stand_in.exists()  # a worker did die
+    assert sorted(r.seed for r in got) == [1, 2, 3, 4, 5, 6]  # each once
+
+
+def test_an_interrupt_keeps_the_finished_trials(stand_in: Path) -> None:
+    stand_in.write_text("no deaths here", "utf-8")
+    got: list[TrialResult] = []
+
+    def interrupt_after_two(result: TrialResult) -> None:
+        got.append(result)
+        if len(got) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        pool.run_local(JOB, range(1, 41), 2, interrupt_after_two)
+    seeds = [r.seed for r in got]
+    assert len(seeds) == len(set(seeds)) and 2 <= len(seeds) < 40  # pending ones not run
