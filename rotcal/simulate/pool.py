@@ -13,9 +13,10 @@ from __future__ import annotations
 import hashlib
 import json
 import signal
-from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from itertools import islice
 
 from rotcal.simulate import trials
 from rotcal.simulate.trials import Job, TrialResult
@@ -52,25 +53,38 @@ def run_local(job: Job, seeds: Sequence[int], workers: int, on_result: OnResult)
 
 def _one_pool(job: Job, seeds: list[int], workers: int, on_result: OnResult,
               remaining: set[int]) -> None:
+    """The trials on one pool, `workers` of them under way at a time (no more, so that an
+    interrupt waits for those only, and none is handed out twice)."""
     pool = ProcessPoolExecutor(workers, initializer=_ready_local_worker, initargs=(job,))
-    futures: list[Future[TrialResult]] = [pool.submit(trials.run_trial, s) for s in seeds]
+    queue = iter(seeds)
+    running: set[Future[TrialResult]] = set()
     try:
-        for future in as_completed(futures):
-            result = future.result()
-            remaining.discard(result.seed)
-            on_result(result)
-    except BaseException as exc:
+        _hand_out(pool, queue, running, workers)
+        while running:
+            finished, running = wait(running, return_when=FIRST_COMPLETED)
+            for future in finished:
+                result = future.result()
+                remaining.discard(result.seed)
+                on_result(result)
+            _hand_out(pool, queue, running, workers)
+    except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
-        if not isinstance(exc, BrokenProcessPool):
-            _keep_running(futures, remaining, on_result)
+        _keep_running(running, remaining, on_result)
         raise
     finally:
         pool.shutdown(wait=True)
 
 
-def _keep_running(futures: Sequence[Future[TrialResult]], remaining: set[int],
+def _hand_out(pool: ProcessPoolExecutor, queue: Iterator[int],
+              running: set[Future[TrialResult]], workers: int) -> None:
+    for seed in islice(queue, max(0, workers - len(running))):
+        running.add(pool.submit(trials.run_trial, seed))
+
+
+def _keep_running(futures: Iterable[Future[TrialResult]], remaining: set[int],
                   on_result: OnResult) -> None:
-    """On an interrupt: the trials already under way run to their end and are kept."""
+    """On an interrupt, or a worker lost: the trials finished, or under way on a live
+    worker, are waited for and kept; those lost with the worker are left to rerun."""
     for future in futures:
         if future.cancelled():
             continue
