@@ -1,12 +1,12 @@
 """One trial: seed → drawn scene → the program run, unchanged, on the virtual machine →
 its reported values beside the trial's truth.
 
-A worker is readied once (`prepare`): the program's files written into a folder of its
-own, the scene parsed. Each trial then runs through the function `rotcal run` itself uses
-(`rotcal.cli.run.run_program`, in this process, its console output kept aside), in a
-temporary folder holding the drawn scene, the run record and a calibration store of its
-own, and returns a `TrialResult` built from the run's `result.json`. The truth is read from
-a virtual machine built on the same drawn scene, after the run: the program never sees it.
+A worker is readied once (`prepare`): the job kept, its scene parsed. Each trial then
+runs through the function `rotcal run` itself uses (`rotcal.cli.run.run_program`, in this
+process, its console output kept aside), in a temporary folder of its own: the program's
+files written there from the job, the drawn scene, the run record and a calibration store.
+It returns a `TrialResult` built from the run's `result.json`. The truth is read from a
+virtual machine built on the same drawn scene, after the run: the program never sees it.
 """
 
 from __future__ import annotations
@@ -85,8 +85,6 @@ class TrialResult:
 @dataclass(frozen=True)
 class _Worker:
     job: Job
-    folder: Path
-    program: Path
     scene: Scene
 
 
@@ -95,11 +93,8 @@ _ONE_AT_A_TIME = threading.Lock()  # the run's console and shutdown state are pe
 
 
 def prepare(job: Job) -> None:
-    """Ready this process for `job`'s trials: its files written once, its scene parsed."""
-    folder = Path(tempfile.mkdtemp(prefix="rotcal-simulate-"))
-    program = write_sources(job, folder)
-    _WORKER["job"] = _Worker(job, folder, program, parse_scene(job.scene_text,
-                                                               job.scene_source))
+    """Ready this process for `job`'s trials: the job kept, its scene parsed once."""
+    _WORKER["job"] = _Worker(job, parse_scene(job.scene_text, job.scene_source))
 
 
 def write_sources(job: Job, folder: Path) -> Path:
@@ -119,7 +114,7 @@ def run_trial(seed: int) -> TrialResult:
     worker = _WORKER.get("job")
     if worker is None:
         raise RuntimeError("this worker was not readied for a simulation (prepare)")
-    with _ONE_AT_A_TIME, tempfile.TemporaryDirectory(prefix="trial-", dir=worker.folder) as d:
+    with _ONE_AT_A_TIME, tempfile.TemporaryDirectory(prefix="rotcal-trial-") as d:
         start = time.perf_counter()
         result = _trial(worker, seed, Path(d))
         result.wall_s = time.perf_counter() - start
@@ -127,7 +122,10 @@ def run_trial(seed: int) -> TrialResult:
 
 
 def _trial(worker: _Worker, seed: int, folder: Path) -> TrialResult:
+    """Trial `seed` in `folder`: the program's files (a few kB, written from memory), the
+    drawn scene, the run record and the calibration store, all gone after."""
     job = worker.job
+    program = write_sources(job, folder / "program")
     drawn = draw_scene(worker.scene, seed)
     try:
         scene = parse_scene(drawn.text, f"{job.scene_source} (trial {seed})")
@@ -140,7 +138,7 @@ def _trial(worker: _Worker, seed: int, folder: Path) -> TrialResult:
     if job.store is not None:
         store.write_bytes(job.store)
     out = folder / "run"
-    code, console = _run(worker.program, scene_path, out, store, job)
+    code, console = _run(program, scene_path, out, store, job)
     record_file = out / "result.json"
     record: dict[str, Any] = (json.loads(record_file.read_text("utf-8"))
                               if record_file.is_file() else {})
@@ -150,7 +148,7 @@ def _trial(worker: _Worker, seed: int, folder: Path) -> TrialResult:
     if worker.scene.spec.simulate.machine:
         result.sources.update(machine_sources(scene, truth, job.decimation))
     if not result.ok:
-        result.error = _error_text(record, console, worker)
+        result.error = _error_text(record, console).replace(str(program), job.root)
         return result
     _fill_values(result, record, scene, truth, job.truths)
     result.failed_checks = [c["name"] for c in record.get("checks", []) if not c["passed"]]
@@ -175,15 +173,14 @@ def _run(program: Path, scene: Path, out: Path, store: Path, job: Job) -> tuple[
     return code, console.getvalue()
 
 
-def _error_text(record: Mapping[str, Any], console: str, worker: _Worker) -> str:
-    """The run's error in its `FILE:LINE:COL: message` form, else its console's last lines;
-    the worker's folder named as the program's own."""
+def _error_text(record: Mapping[str, Any], console: str) -> str:
+    """The run's error in its `FILE:LINE:COL: message` form, else its console's last lines."""
     error = record.get("error")
     if isinstance(error, Mapping):
         text = f"{error['file']}:{error['line']}:{error['column']}: {error['message']}"
     else:
         text = "\n".join(console.strip().splitlines()[-3:]) or "no message"
-    return text.replace(str(worker.program), worker.job.root)
+    return text
 
 
 def machine_sources(scene: Scene, truth: Truth, decimation: int) -> dict[str, float]:
