@@ -30,9 +30,12 @@ class PoolError(Exception):
 
 
 def _ready_local_worker(job: Job) -> None:
-    """A local worker: readied once; Ctrl-C is the parent's to handle (it stops handing
-    out trials and keeps the finished ones), so a worker's trial is never cut short by it."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    """A local worker: readied once. Ctrl-C, and the hang-up of a closed terminal, reach
+    the whole process group; they are the parent's to handle (it stops handing out trials
+    and keeps the finished ones), so a worker's trial is never cut short by them."""
+    for name in ("SIGINT", "SIGHUP"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_IGN)
     trials.prepare(job)
 
 
