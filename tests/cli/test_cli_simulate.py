@@ -4,6 +4,7 @@ trials counted; bad input refused with exit 1."""
 
 from __future__ import annotations
 
+import io
 import json
 import signal
 import sqlite3
@@ -16,6 +17,7 @@ from typing import Any
 import pytest
 
 from rotcal.cli import main
+from rotcal.cli.simulate import _duration, _Progress
 from rotcal.simulate.store import TrialStore
 from rotcal.simulate.trials import TrialResult
 
@@ -179,3 +181,18 @@ def test_other_bad_input_is_refused(tmp_path: Path, capsys: pytest.CaptureFixtur
     capsys.readouterr()
     assert main(_argv(scene, tmp_path / "c", "--set", "L=20.001mm")) == 1
     assert "another simulation" in capsys.readouterr().err
+    assert main(_argv(scene, tmp_path / "d", "--store", str(tmp_path / "none.sqlite"))) == 1
+    assert "--store" in capsys.readouterr().err
+
+
+def test_progress_shows_done_failed_and_time_left() -> None:
+    stream = io.StringIO()
+    progress = _Progress(4, 1, stream)
+    progress.count(TrialResult(1, True, 0))  # found stored: counted, not shown
+    progress(TrialResult(2, False, 3, "x"))
+    progress(TrialResult(3, True, 0))
+    lines = stream.getvalue().splitlines()
+    assert lines[0].startswith("trials 2/4 done, 1 failed, about ")
+    assert lines[1].startswith("trials 3/4 done, 1 failed, about ") and lines[1].endswith(" left")
+    assert (_duration(42.4), _duration(125), _duration(7300)) == ("42 s", "2 min 5 s",
+                                                                  "2 h 1 min")
