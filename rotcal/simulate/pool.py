@@ -30,12 +30,15 @@ class PoolError(Exception):
 
 
 def _ready_local_worker(job: Job) -> None:
-    """A local worker: readied once. Ctrl-C, and the hang-up of a closed terminal, reach
-    the whole process group; they are the parent's to handle (it stops handing out trials
-    and keeps the finished ones), so a worker's trial is never cut short by them."""
-    for name in ("SIGINT", "SIGHUP"):
+    """A local worker: readied once. It is forked with the command's signal handlers, under
+    which a signal would end its run as an aborted trial, stored as failed. Instead,
+    Ctrl-C and the hang-up of a closed terminal, which reach the whole process group, are
+    the parent's to handle (it stops handing out trials and keeps the finished ones) and
+    are ignored here; SIGTERM ends the worker, and its trial runs again on resuming."""
+    for name, handler in (("SIGINT", signal.SIG_IGN), ("SIGHUP", signal.SIG_IGN),
+                          ("SIGTERM", signal.SIG_DFL)):
         if hasattr(signal, name):
-            signal.signal(getattr(signal, name), signal.SIG_IGN)
+            signal.signal(getattr(signal, name), handler)
     trials.prepare(job)
 
 

@@ -5,10 +5,12 @@ this module's `_trial`); tests/cli/test_cli_simulate.py runs real ones, Dask's i
 from __future__ import annotations
 
 import os
+import signal
 from pathlib import Path
 
 import pytest
 
+from rotcal.shutdown import handling_signals
 from rotcal.simulate import pool, trials
 from rotcal.simulate.trials import Job, TrialResult
 
@@ -54,3 +56,21 @@ def test_an_interrupt_keeps_the_finished_trials(stand_in: Path) -> None:
         pool.run_local(JOB, range(1, 41), 2, interrupt_after_two)
     seeds = [r.seed for r in got]
     assert len(seeds) == len(set(seeds)) and 2 <= len(seeds) < 40  # pending ones not run
+
+
+def _signals_trial(seed: int) -> TrialResult:
+    """Reports how the worker takes SIGTERM and SIGINT."""
+    return TrialResult(seed, True, 0, values={
+        "term_ends_it": float(signal.getsignal(signal.SIGTERM) == signal.SIG_DFL),
+        "int_ignored": float(signal.getsignal(signal.SIGINT) == signal.SIG_IGN)})
+
+
+def test_a_signal_never_ends_a_worker_s_trial_as_failed(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The workers fork from the command, whose handlers would turn a signal into an
+    aborted run (a failed trial stored): a worker ignores SIGINT and dies of SIGTERM."""
+    monkeypatch.setattr(trials, "run_trial", _signals_trial)
+    monkeypatch.setattr(trials, "prepare", lambda job: None)
+    got: list[TrialResult] = []
+    with handling_signals():
+        pool.run_local(JOB, [1], 1, got.append)
+    assert got[0].values == {"term_ends_it": 1.0, "int_ignored": 1.0}
