@@ -116,6 +116,8 @@ def _job(args: argparse.Namespace) -> tuple[Job, Scene]:
         raise UsageError("--trials must be at least 1")
     if args.workers is not None and args.workers < 1:
         raise UsageError("--workers must be at least 1")
+    if args.workers is not None and args.scheduler:
+        raise UsageError("--workers is for the local pool; a Dask cluster has its own")
     if args.decimation < 1:
         raise UsageError("--decimation must be a whole number of at least 1")
     overrides = parse_sets(args.sets)

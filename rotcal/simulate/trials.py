@@ -12,6 +12,7 @@ virtual machine built on the same drawn scene, after the run: the program never 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import io
 import json
 import math
@@ -54,7 +55,7 @@ class Job:
         return {"program": self.program, "sources": self.sources,
                 "scene": self.scene_text, "sets": list(self.sets),
                 "decimation": self.decimation, "truths": self.truths,
-                "store": None if self.store is None else self.store.hex()}
+                "store": None if self.store is None else hashlib.sha256(self.store).hexdigest()}
 
 
 @dataclass

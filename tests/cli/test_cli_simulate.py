@@ -175,6 +175,8 @@ def test_other_bad_input_is_refused(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert "holds other files" in capsys.readouterr().err
     assert main([*_argv(scene, tmp_path / "a"), "--trials", "0"]) == 1
     assert "--trials must be at least 1" in capsys.readouterr().err
+    assert main([*_argv(scene, tmp_path / "a"), "--workers", "2", "--scheduler", "x:1"]) == 1
+    assert "a Dask cluster has its own" in capsys.readouterr().err
     assert main([*_argv(scene, tmp_path / "b"), "--set", "L=20"]) == 1
     assert "nothing was run" in capsys.readouterr().err
     assert main(_argv(scene, tmp_path / "c", "--trials", "1")) == 0
