@@ -13,7 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import signal
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from itertools import islice
@@ -63,44 +63,58 @@ def _one_pool(job: Job, seeds: list[int], workers: int, on_result: OnResult,
     interrupt waits for those only, and none is handed out twice)."""
     pool = ProcessPoolExecutor(workers, initializer=_ready_local_worker, initargs=(job,))
     queue = iter(seeds)
-    running: set[Future[TrialResult]] = set()
+    open_: dict[Future[TrialResult], int] = {}  # handed out, its result not yet taken
     try:
-        _hand_out(pool, queue, running, workers)
-        while running:
-            finished, running = wait(running, return_when=FIRST_COMPLETED)
+        _hand_out(pool, queue, open_, workers)
+        while open_:
+            finished, _ = wait(open_, return_when=FIRST_COMPLETED)
             for future in finished:
-                result = future.result()
-                remaining.discard(result.seed)
-                on_result(result)
-            _hand_out(pool, queue, running, workers)
+                _take(future, open_, remaining, on_result)
+            _hand_out(pool, queue, open_, workers)
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
-        _keep_running(running, remaining, on_result)
+        _keep_running(open_, remaining, on_result)
         raise
     finally:
         pool.shutdown(wait=True)
 
 
 def _hand_out(pool: ProcessPoolExecutor, queue: Iterator[int],
-              running: set[Future[TrialResult]], workers: int) -> None:
-    for seed in islice(queue, max(0, workers - len(running))):
-        running.add(pool.submit(trials.run_trial, seed))
+              open_: dict[Future[TrialResult], int], workers: int) -> None:
+    for seed in islice(queue, max(0, workers - len(open_))):
+        open_[pool.submit(trials.run_trial, seed)] = seed
 
 
-def _keep_running(futures: Iterable[Future[TrialResult]], remaining: set[int],
+def _take(future: Future[TrialResult], open_: dict[Future[TrialResult], int],
+          remaining: set[int], on_result: OnResult) -> None:
+    """A finished trial's result to `on_result`. A trial that raised outside its run (a
+    run's own errors are in its result) is a failed trial naming the exception; a lost
+    worker raises BrokenProcessPool here, and its trial stays to run again."""
+    seed = open_[future]
+    try:
+        result = future.result()
+    except BrokenProcessPool:
+        raise
+    except Exception as exc:
+        result = TrialResult(seed, False, 70, f"internal error in the trial "
+                                              f"({type(exc).__name__}: {exc})")
+    del open_[future]
+    remaining.discard(seed)
+    on_result(result)
+
+
+def _keep_running(open_: dict[Future[TrialResult], int], remaining: set[int],
                   on_result: OnResult) -> None:
     """On an interrupt, or a worker lost: the trials finished, or under way on a live
     worker, are waited for and kept; those lost with the worker are left to rerun."""
-    for future in futures:
+    for future in list(open_):
         if future.cancelled():
             continue
         try:
-            result = future.result()
-        except BaseException:  # a trial lost here is run on resuming
+            future.result()
+        except BaseException:  # lost with its worker: it runs on resuming
             continue
-        if result.seed in remaining:
-            remaining.discard(result.seed)
-            on_result(result)
+        _take(future, open_, remaining, on_result)
 
 
 def job_digest(job: Job) -> str:

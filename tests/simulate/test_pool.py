@@ -74,3 +74,20 @@ def test_a_signal_never_ends_a_worker_s_trial_as_failed(monkeypatch: pytest.Monk
     with handling_signals():
         pool.run_local(JOB, [1], 1, got.append)
     assert got[0].values == {"term_ends_it": 1.0, "int_ignored": 1.0}
+
+
+def _raising_trial(seed: int) -> TrialResult:
+    if seed == 2:
+        raise ValueError("a bug outside the run")
+    return TrialResult(seed, True, 0)
+
+
+def test_a_trial_that_raises_is_a_failed_trial(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(trials, "run_trial", _raising_trial)
+    monkeypatch.setattr(trials, "prepare", lambda job: None)
+    got: list[TrialResult] = []
+    pool.run_local(JOB, [1, 2, 3], 2, got.append)
+    by_seed = {r.seed: r for r in got}
+    assert sorted(by_seed) == [1, 2, 3] and by_seed[1].ok and by_seed[3].ok
+    assert not by_seed[2].ok and by_seed[2].exit_code == 70
+    assert by_seed[2].error == "internal error in the trial (ValueError: a bug outside the run)"
