@@ -23,6 +23,8 @@ resolution), BENCH_SIMULATE_SPEED_TRIALS and BENCH_SIMULATE_WORKERS scale it dow
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
 import statistics
@@ -74,9 +76,10 @@ def _plain_run_s(folder: Path) -> float:
     times = []
     for i in range(3):
         start = time.perf_counter()
-        main(["run", str(PROGRAM), "--scene", str(SCENE), "--decimation", str(DECIMATION),
-              "--out", str(folder / f"plain{i}"), "--store", str(folder / f"plain{i}.sqlite"),
-              "--quiet"])
+        with contextlib.redirect_stdout(io.StringIO()):  # its results: not the bench's output
+            main(["run", str(PROGRAM), "--scene", str(SCENE), "--decimation", str(DECIMATION),
+                  "--out", str(folder / f"plain{i}"), "--store",
+                  str(folder / f"plain{i}.sqlite"), "--quiet"])
         times.append(time.perf_counter() - start)
     return statistics.median(times)
 

@@ -1,6 +1,7 @@
-"""The local pool: every trial once, a dead worker's trial run again, an interrupt keeping
-what finished. The trials here are stand-ins (the worker processes are forked, so they run
-this module's `_trial`); tests/cli/test_cli_simulate.py runs real ones, Dask's included."""
+"""The pools: every trial once, a dead worker's trial run again (locally and on Dask), an
+interrupt keeping what finished. The trials here are stand-ins (forked local workers run
+this module's functions; Dask's are sent them by reference); tests/cli/test_cli_simulate.py
+runs real ones."""
 
 from __future__ import annotations
 
@@ -15,7 +16,6 @@ from rotcal.simulate import pool, trials
 from rotcal.simulate.trials import Job, TrialResult
 
 JOB = Job("p", "p.mprog", {"p.mprog": ""}, "", "s.toml", (), 1, {})
-DEATHS = Path(os.environ.get("TMPDIR", "/tmp"))
 
 
 def _trial(seed: int) -> TrialResult:
@@ -91,3 +91,26 @@ def test_a_trial_that_raises_is_a_failed_trial(monkeypatch: pytest.MonkeyPatch) 
     assert sorted(by_seed) == [1, 2, 3] and by_seed[1].ok and by_seed[3].ok
     assert not by_seed[2].ok and by_seed[2].exit_code == 70
     assert by_seed[2].error == "internal error in the trial (ValueError: a bug outside the run)"
+
+
+def _dies_once_on_dask(seed: int) -> TrialResult:
+    """Kills its Dask worker process the first time seed 2 runs (a marker file remembers)."""
+    marker = Path(os.environ["ROTCAL_TEST_MARKER"])
+    if seed == 2 and not marker.exists():
+        marker.write_text("died", "utf-8")
+        os._exit(1)
+    return TrialResult(seed, True, 0, values={"v": float(seed)})
+
+
+def test_dask_runs_a_dead_worker_s_trial_elsewhere(stand_in: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """The task is sent by reference to this module's stand-in; the worker that runs seed 2
+    first dies, and the scheduler gives the task to another worker."""
+    distributed = pytest.importorskip("distributed")
+    monkeypatch.setattr(trials, "run_trial", _dies_once_on_dask)
+    got: list[TrialResult] = []
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        pool.run_dask(JOB, [1, 2, 3], cluster.scheduler_address, got.append)
+    assert stand_in.exists()  # a worker did die
+    assert sorted(r.seed for r in got) == [1, 2, 3] and all(r.ok for r in got)
