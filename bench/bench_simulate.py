@@ -3,12 +3,12 @@ beside the program's own budget.
 
 Speed: calibrate_axis on its shipped scene with the drawn sources below, SPEED_TRIALS trials
 on 1 and then 2 local workers (trials per minute, wall clock); one plain `rotcal run` of the
-same program in this process (the same function each trial calls), the median of three;
-the overhead per trial is the 1-worker wall time per trial less that plain run. The paper
-estimate for 10,000 trials on a 64-core Dask cluster is 10,000 × (the 1-worker time per
-trial) / 64, plus the start-up measured here; it assumes cores as fast as these, one trial
-per worker process at a time, and a scheduler's cost per task (about a millisecond) that
-is small beside a trial's seconds.
+same program in this process (the same function each trial calls) on a scene drawn as a
+trial's, the median of three; the overhead per trial is the 1-worker wall time per trial
+less that plain run. The paper estimate for 10,000 trials on a 64-core Dask cluster is
+10,000 × (the 1-worker time per trial) / 64, plus the start-up measured here; it assumes
+cores as fast as these, one trial per worker process at a time, and a scheduler's cost per
+task (about a millisecond) that is small beside a trial's seconds.
 
 Uncertainty: TRIALS trials (seeds 1 to TRIALS) of calibrate_axis with every [errors] source
 redrawn per trial (a new machine), the true axis origin within ±2 mm of the scene's (issue
@@ -36,6 +36,8 @@ from typing import Any
 
 from bench.common import Row, Section
 from rotcal.cli import main
+from rotcal.drivers.virtual import load_scene
+from rotcal.simulate.draws import draw_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 PROGRAM = ROOT / "programs" / "calibrate_axis.mprog"
@@ -54,6 +56,7 @@ DECIMATION = int(os.environ.get("BENCH_SIMULATE_DECIMATION", "1"))
 SPEED_TRIALS = int(os.environ.get("BENCH_SIMULATE_SPEED_TRIALS", "8"))
 WORKERS = int(os.environ.get("BENCH_SIMULATE_WORKERS", "2"))
 CLUSTER_TRIALS, CLUSTER_CORES = 10_000, 64
+PLAIN_SEEDS = (1001, 1002, 1003)
 UM_PER_MM = 1000.0
 
 
@@ -71,15 +74,19 @@ def _simulate(scene: Path, out: Path, trials: int, workers: int) -> tuple[int, f
     return code, time.perf_counter() - start
 
 
-def _plain_run_s(folder: Path) -> float:
-    """One `rotcal run` of the program in this process: the median of three."""
+def _plain_run_s(folder: Path, scene: Path) -> float:
+    """One `rotcal run` of the program in this process, on a scene drawn as a trial's is
+    (a new machine each time: seeds apart from the trials', so that neither finds the
+    other's machine ready), the median of three."""
     times = []
-    for i in range(3):
+    for seed in PLAIN_SEEDS:
+        drawn = folder / f"plain{seed}.toml"
+        drawn.write_text(draw_scene(load_scene(scene), seed).text, "utf-8")
         start = time.perf_counter()
         with contextlib.redirect_stdout(io.StringIO()):  # its results: not the bench's output
-            main(["run", str(PROGRAM), "--scene", str(SCENE), "--decimation", str(DECIMATION),
-                  "--out", str(folder / f"plain{i}"), "--store",
-                  str(folder / f"plain{i}.sqlite"), "--quiet"])
+            main(["run", str(PROGRAM), "--scene", str(drawn), "--decimation", str(DECIMATION),
+                  "--out", str(folder / f"plain{seed}"), "--store",
+                  str(folder / f"plain{seed}.sqlite"), "--quiet"])
         times.append(time.perf_counter() - start)
     return statistics.median(times)
 
@@ -93,7 +100,7 @@ def _trial_wall_s(out: Path) -> list[float]:
 
 def speed(folder: Path) -> Section:
     scene = _scene(folder)
-    plain_s = _plain_run_s(folder)
+    plain_s = _plain_run_s(folder, scene)
     _, one_s = _simulate(scene, folder / "one", SPEED_TRIALS, 1)
     _, two_s = _simulate(scene, folder / "two", SPEED_TRIALS, 2)
     per_trial_s = one_s / SPEED_TRIALS
