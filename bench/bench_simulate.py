@@ -68,9 +68,10 @@ def _scene(folder: Path) -> Path:
 
 def _simulate(scene: Path, out: Path, trials: int, workers: int) -> tuple[int, float]:
     start = time.perf_counter()
-    code = main(["simulate", str(PROGRAM), "--scene", str(scene), "--trials", str(trials),
-                 "--decimation", str(DECIMATION), "--workers", str(workers), "--out",
-                 str(out), "--quiet"])
+    with contextlib.redirect_stdout(io.StringIO()):  # its closing line: not the bench's output
+        code = main(["simulate", str(PROGRAM), "--scene", str(scene), "--trials",
+                     str(trials), "--decimation", str(DECIMATION), "--workers", str(workers),
+                     "--out", str(out), "--quiet"])
     return code, time.perf_counter() - start
 
 
