@@ -38,7 +38,7 @@ def add_parser(subparsers: Any) -> None:
         "simulate", help="run a program on many drawn virtual machines: its uncertainty",
         description="Run a program N times, unchanged, each time on a virtual machine drawn "
                     "afresh as the scene's [simulate] table says, and give each reported "
-                    "value's bias, standard uncertainty and 95 %% interval against the truth, "
+                    "value's bias, standard uncertainty and 95 % interval against the truth, "
                     "beside the program's own budget. Exit status: 0 done, 1 invalid input "
                     "(nothing run), 3 interrupted (finished trials kept: rerun to resume).")
     p.add_argument("program", type=Path, metavar="PROGRAM")
