@@ -189,6 +189,12 @@ class RecordError(OSError):
     """A file of the run record could not be written (a full disk, a removed folder)."""
 
 
+SAVED_PNG = (cv2.IMWRITE_PNG_COMPRESSION, 0, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_NONE)
+"""How a saved frame is encoded: lossless PNG, its pixels stored, not deflated. A camera
+frame's noise leaves zlib little to take (a 12-bit 2048 × 1536 frame: 3.9 MB at OpenCV's
+fastest level, 6.3 MB stored), and deflating it cost 90 ms a frame, 0.5 s of the 5.8 s
+`calibrate_axis` spends in all; stored, 13 ms, and it decodes in a fraction of the time."""
+
 KEPT_FRAMES_BYTES = 128 * 2**20
 """At most this many bytes of saved images' pixels a record keeps in memory (`frames`), for
 the run's report: it need not decode what the run has just encoded (0.05–0.1 s a full
@@ -234,7 +240,7 @@ class RunRecord:
         self.images += 1
         relative = f"images/capture_{self.images:04d}.png"
         try:
-            encoded, data = cv2.imencode(".png", pixels)
+            encoded, data = cv2.imencode(".png", pixels, SAVED_PNG)
         except cv2.error as exc:
             raise RecordError(f"cannot write {self.out_dir / relative}: {exc}") from None
         if not encoded:

@@ -4,8 +4,10 @@ the run's report."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import pytest
 
 from rotcal import record
@@ -34,3 +36,17 @@ def test_images_beyond_the_memory_bound_are_left_to_their_files(
     names = [run.save_image(frame, 16) for _ in range(4)]
     assert list(run.frames) == names[:2]
     assert all((tmp_path / "run" / name).is_file() for name in names)
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16])
+def test_a_saved_image_is_stored_not_deflated(tmp_path: Path,
+                                              dtype: type[np.unsignedinteger[Any]]) -> None:
+    """Deflating a noisy frame took 90 ms for a quarter less file (record.SAVED_PNG): the
+    file holds every pixel byte and little more, and reads back as it was."""
+    # all zeros: what deflate would shrink to almost nothing
+    pixels: npt.NDArray[np.unsignedinteger[Any]] = np.zeros((64, 80), dtype=dtype)
+    run = RunRecord(tmp_path / "run", {})
+    name = run.save_image(pixels, 8 if dtype == np.uint8 else 12)
+    size = (tmp_path / "run" / name).stat().st_size
+    assert pixels.nbytes + 64 <= size < pixels.nbytes + 64 + 200  # + a filter byte a row
+    assert np.array_equal(read_grey(tmp_path / "run" / name), pixels)

@@ -39,8 +39,13 @@ DEVICE = "virtual camera"
 # generator on a full frame; the tails stop at ±4.3σ, harmless for pixel noise.
 @lru_cache(maxsize=1)
 def _normal_table() -> npt.NDArray[np.float32]:
+    """The deviate at each 16-bit uniform's middle, (i + ½)/2¹⁶. The upper half is the
+    lower one's mirror (the same float32 numbers as computing each, which
+    test_camera_statistics holds the counts to), so the inverse CDF is called half as
+    often."""
     inv = NormalDist().inv_cdf
-    return np.array([inv((i + 0.5) / 2 ** 16) for i in range(2 ** 16)], dtype=np.float32)
+    lower = np.array([inv((i + 0.5) / 2 ** 16) for i in range(2 ** 15)], dtype=np.float32)
+    return np.concatenate([lower, -lower[::-1]])
 
 
 NOISE_BLOCK_PX = 1 << 16

@@ -51,9 +51,12 @@ def tile(pixel_mm: float) -> npt.NDArray[np.float32]:
     return shaped.astype(np.float32)
 
 
+@lru_cache(maxsize=4096)
 def face_offset_texels(machine_seed: int, artifact_index: int,
                        face_index: int) -> tuple[float, float]:
-    """Where in the tile a face starts, so faces do not share a visible pattern."""
+    """Where in the tile a face starts, so faces do not share a visible pattern. Kept: a
+    scene's artifacts are posed anew at each table angle, and a generator costs more to
+    seed (60 µs) than its two draws."""
     rng = np.random.default_rng([machine_seed, _TILE_SEED, artifact_index, face_index])
     u, v = rng.uniform(0.0, TILE_TEXELS, size=2)
     return float(u), float(v)

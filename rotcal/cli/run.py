@@ -15,6 +15,8 @@ import time
 from pathlib import Path
 from typing import Any, TextIO
 
+import cv2
+
 import rotcal
 import rotcal.vision
 from rotcal import ast
@@ -91,7 +93,16 @@ def _default_out(name: str) -> Path:
     return Path("runs") / f"{stamp}-{safe}"
 
 
+RUN_THREADS = 1
+"""OpenCV's worker threads in a run: one. A run's images are a few megapixels, filtered one
+at a time; a second thread of OpenCV's pool saves little wall time on them and costs CPU
+time (its hand-offs and waits: 5-12 % more CPU for the renderer's and the focus measure's
+filters, measured on the 2-core machine, docs/virtual-machine.md), and the virtual machine
+is to cost a tenth of the machine time it simulates on one core (issue 20)."""
+
+
 def run_program(args: argparse.Namespace) -> int:
+    cv2.setNumThreads(RUN_THREADS)
     try:
         overrides = parse_sets(args.sets)
         choice = MachineChoice.from_args(args)

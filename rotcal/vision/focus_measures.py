@@ -100,4 +100,6 @@ def saturated_fraction(image: npt.NDArray[Any], region: Region | None = None,
         top = np.iinfo(patch.dtype).max
     else:
         return 0.0
+    if patch.max() < top:  # the usual frame: one fast pass, no mask to count
+        return 0.0
     return float(np.count_nonzero(patch >= top)) / patch.size
