@@ -18,6 +18,7 @@ from functools import lru_cache
 from statistics import NormalDist
 from typing import Any
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 
@@ -72,31 +73,43 @@ def to_counts(radiance: npt.NDArray[np.float32], bit_depth: int, full_well_e: fl
     """The sensor's counts from a radiance image (fractions of full well; worked on in
     place): scaled to the bit depth, plus shot and read noise if `rng` is given (σ² in
     counts² = counts·gain + (read noise·gain)², gain the counts per electron), rounded to
-    the nearest count and clipped to 0 … full scale. In blocks of rows (a multiple of 4,
-    about `NOISE_BLOCK_PX` pixels), each step the same float32 operation on each pixel as
-    on the whole frame at once, and the same draws."""
+    the nearest count (half to even) and clipped to 0 … full scale. In blocks of rows (a
+    multiple of 4, about `NOISE_BLOCK_PX` pixels), each step the same float32 operation on
+    each pixel as on the whole frame at once, and the same draws.
+
+    The noisy steps are OpenCV's where numpy's are slower for the same numbers: the bounds
+    (numpy's minimum and maximum also look for NaN), the square root (IEEE, as numpy's),
+    and the sum written as integers, which rounds half to even and saturates at 0 and the
+    type's top in the same pass. Each takes arrays only: OpenCV would read a 1 × 1 array
+    beside a number as two numbers."""
     full = float(2 ** bit_depth - 1)
     scale, gain = np.float32(full), np.float32(full / full_well_e)
     read2 = np.float32((read_noise_e * gain) ** 2)
     rows, cols = radiance.shape
     step = max(4, NOISE_BLOCK_PX // max(cols, 1) // 4 * 4)
-    out = np.empty(radiance.shape, dtype=np.uint8 if bit_depth == 8 else np.uint16)
+    dtype, depth = (np.uint8, cv2.CV_8U) if bit_depth == 8 else (np.uint16, cv2.CV_16U)
+    out: npt.NDArray[np.unsignedinteger[Any]] = np.empty(radiance.shape, dtype=dtype)
     sigma = np.empty((min(step, rows), cols), dtype=np.float32)
     deviates = np.empty_like(sigma)
+    zero = np.zeros_like(sigma)
+    top: npt.NDArray[np.unsignedinteger[Any]] = np.full(sigma.shape, full, dtype=dtype)
     for r0 in range(0, rows, step):
         counts = radiance[r0:r0 + step]
         counts *= scale
-        if rng is not None:
-            s, z = sigma[:len(counts)], deviates[:len(counts)]
-            np.maximum(counts, np.float32(0.0), out=s)
-            s *= gain
-            s += read2
-            np.sqrt(s, out=s)
-            s *= normal_deviates(rng, counts.shape, out=z)
-            counts += s
-        np.rint(counts, out=counts)
-        np.clip(counts, np.float32(0.0), scale, out=counts)
-        out[r0:r0 + len(counts)] = counts
+        n = len(counts)
+        if rng is None:
+            np.rint(counts, out=counts)
+            np.clip(counts, np.float32(0.0), scale, out=counts)
+            out[r0:r0 + n] = counts
+            continue
+        s, z, block = sigma[:n], deviates[:n], out[r0:r0 + n]
+        cv2.max(counts, zero[:n], dst=s)
+        s *= gain
+        s += read2
+        cv2.sqrt(s, dst=s)
+        s *= normal_deviates(rng, counts.shape, out=z)
+        cv2.add(counts, s, dst=block, dtype=depth)
+        cv2.min(block, top[:n], dst=block)
     return out
 
 
