@@ -191,9 +191,9 @@ class RecordError(OSError):
 
 SAVED_PNG = (cv2.IMWRITE_PNG_COMPRESSION, 0, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_NONE)
 """How a saved frame is encoded: lossless PNG, its pixels stored, not deflated. A camera
-frame's noise leaves zlib little to take (a 12-bit 2048 × 1536 frame: 3.9 MB at OpenCV's
-fastest level, 6.3 MB stored), and deflating it cost 90 ms a frame, 0.5 s of the 5.8 s
-`calibrate_axis` spends in all; stored, 13 ms, and it decodes in a fraction of the time."""
+frame's noise leaves zlib about a third to take (a 12-bit 2048 × 1536 frame: 3.9 MB at
+OpenCV's fastest level, 6.3 MB stored), and deflating it cost 90 ms a frame, 0.5 s of the
+5.8 s `calibrate_axis` spent in all; stored, 13 ms, and it decodes in 9 ms, not 44 ms."""
 
 KEPT_FRAMES_BYTES = 128 * 2**20
 """At most this many bytes of saved images' pixels a record keeps in memory (`frames`), for

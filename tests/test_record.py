@@ -41,7 +41,7 @@ def test_images_beyond_the_memory_bound_are_left_to_their_files(
 @pytest.mark.parametrize("dtype", [np.uint8, np.uint16])
 def test_a_saved_image_is_stored_not_deflated(tmp_path: Path,
                                               dtype: type[np.unsignedinteger[Any]]) -> None:
-    """Deflating a noisy frame took 90 ms for a quarter less file (record.SAVED_PNG): the
+    """Deflating a noisy frame took 90 ms for a third less file (record.SAVED_PNG): the
     file holds every pixel byte and little more, and reads back as it was."""
     # all zeros: what deflate would shrink to almost nothing
     pixels: npt.NDArray[np.unsignedinteger[Any]] = np.zeros((64, 80), dtype=dtype)

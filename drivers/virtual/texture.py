@@ -47,8 +47,9 @@ def tile(pixel_mm: float) -> npt.NDArray[np.float32]:
                   * np.mean(np.exp(-(two_pi * f_rows * MARK_LENGTH_MM) ** 2)))
     spectrum = np.outer(across * np.sinc(f_rows * pixel_mm),
                         along * np.sinc(f_cols * pixel_mm)) / rms
-    shaped = np.fft.irfft2(np.fft.rfft2(noise) * spectrum, s=noise.shape)
-    return shaped.astype(np.float32)
+    shaped = np.fft.rfft2(noise)
+    shaped *= spectrum  # in place: a 33 MB temporary less
+    return np.fft.irfft2(shaped, s=noise.shape).astype(np.float32)
 
 
 @lru_cache(maxsize=4096)

@@ -8,9 +8,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import cv2
 import pytest
 
-from rotcal.cli import main
+from rotcal.cli import main, run
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENE = ROOT / "programs" / "scenes" / "calibrate_axis.toml"
@@ -61,6 +62,17 @@ def test_run_completes_with_record(tmp_path: Path) -> None:
     events = [json.loads(line)["event"] for line in
               (out / "journal.jsonl").read_text("utf-8").splitlines()]
     assert events[0] == "start" and events[-1] == "end" and "capture" in events
+
+
+def test_a_run_computes_on_one_opencv_thread(tmp_path: Path,
+                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    """The CPU per machine second is the issue-20 figure: a run asks OpenCV for one
+    thread (run.RUN_THREADS), whatever the process had."""
+    threads: list[int] = []
+    monkeypatch.setattr(cv2, "setNumThreads", threads.append)
+    code, _ = _run(tmp_path, PROGRAM)
+    assert code == 0
+    assert threads == [run.RUN_THREADS] == [1]
 
 
 def test_failed_check_exits_4(tmp_path: Path) -> None:
