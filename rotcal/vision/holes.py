@@ -617,9 +617,10 @@ class _Pass:
 
 
 def _ray_pass(patch: npt.NDArray[np.float32], rays: _Rays, band: tuple[FloatArray, FloatArray],
-              sign: float, threshold: float, scale: float) -> _Pass:
+              sign: float, threshold: float, scale: float, whole: bool = True) -> _Pass:
     """Steps 2 and 3 from one origin: the strongest step within `band` (per ray: inner and
-    outer radius), then (H1) twice (the second window from the first's blur)."""
+    outer radius), then (H1) twice (the second window from the first's blur). `whole`:
+    NoHoleError unless the step shows on MIN_RIM_SHARE of the rays (else any share)."""
     low, high = band
     length = float(np.max(high - low))
     count = max(math.ceil(length / (2 * SAMPLE_PX)) + 1, 2)
@@ -630,7 +631,7 @@ def _ray_pass(patch: npt.NDArray[np.float32], rays: _Rays, band: tuple[FloatArra
     where, strength = _strongest_step(profiles, sign, threshold,
                                       max(1, round(STEP_PX / (2 * SAMPLE_PX))))
     missing = int(np.sum(~np.isfinite(where)))
-    if missing > (1 - MIN_RIM_SHARE) * rays.theta.size:
+    if whole and missing > (1 - MIN_RIM_SHARE) * rays.theta.size:
         finite = strength[strength > 0]
         typical = float(np.median(finite)) if finite.size else 0.0
         raise NoHoleError(
@@ -653,8 +654,12 @@ def _sign(kind: HolePolarity) -> float:
     return 1.0 if kind == "dark" else -1.0
 
 
+Polarities = tuple[HolePolarity, ...]
+"""The rim's step signs: one polarity, or both, each on its own part of the rim."""
+
+
 def _outer_rim(patch: npt.NDArray[np.float32], rays: _Rays,
-               band: tuple[FloatArray, FloatArray], kinds: tuple[HolePolarity, ...],
+               band: tuple[FloatArray, FloatArray], kinds: Polarities,
                threshold: float, scale: float) -> tuple[HolePolarity, _Pass]:
     """The first pass of each polarity in `kinds` that finds a rim; the outermost (by the
     median radius) when both do. The rim bounds the lit face: a blind hole's bottom, lit
@@ -673,11 +678,44 @@ def _outer_rim(patch: npt.NDArray[np.float32], rays: _Rays,
         if radius.size >= max(MIN_RIM_SHARE * rays.theta.size, 6):
             passes.append((float(np.median(radius)), kind, p))
     if not passes:
-        if error is not None:
-            raise error
-        _enough(np.zeros(rays.theta.size, dtype=bool), rays.theta.size, "the rim was located")
+        raise error if error is not None else _too_few(0, rays.theta.size,
+                                                         "the rim was located")
     _, kind, best = max(passes, key=lambda t: t[0])
     return kind, best
+
+
+def _most_rays(p: _Pass) -> HolePolarity:
+    """The polarity of most of a merged pass's rim (the sign of each ray's step, H − L)."""
+    step = p.located.step[np.isfinite(p.located.radius)]
+    return "dark" if np.sum(step > 0) >= np.sum(step < 0) else "bright"
+
+
+def _signed_pass(patch: npt.NDArray[np.float32], rays: _Rays,
+                 band: tuple[FloatArray, FloatArray], kinds: Polarities, threshold: float,
+                 scale: float) -> _Pass:
+    """A pass with the step of the one polarity in `kinds`, or with both (`_merged`)."""
+    if len(kinds) == 1:
+        return _ray_pass(patch, rays, band, _sign(kinds[0]), threshold, scale)
+    return _merged([_ray_pass(patch, rays, band, _sign(k), threshold, scale, whole=False)
+                    for k in kinds])
+
+
+def _merged(passes: list[_Pass]) -> _Pass:
+    """Ray by ray, the outermost rim any of the passes located (the rim bounds the lit
+    face). A blind hole's lit bottom on a face whose shading crosses the bottom's level
+    (a face turned 30° from the view, on a tube that turns further away across the
+    frame) is brighter than the face on one side of the rim and about as bright on the
+    other, where only the dark trough inside the mouth shows: the step is "bright" on one
+    part of the rim and "dark" on the other, neither on half the rays."""
+    radius = np.stack([p.located.radius for p in passes])
+    pick = np.argmax(np.where(np.isfinite(radius), radius, -np.inf), axis=0)
+    rays = np.arange(radius.shape[1])
+
+    def chosen(field: str) -> FloatArray:
+        picked: FloatArray = np.stack([getattr(p.located, field) for p in passes])[pick, rays]
+        return picked
+    located = _Located(chosen("radius"), chosen("step"), chosen("spread"))
+    return _Pass(passes[0].rays, located, max(p.sigma for p in passes))
 
 
 def _points(p: _Pass, found: BoolArray) -> tuple[FloatArray, FloatArray]:
@@ -688,10 +726,14 @@ def _points(p: _Pass, found: BoolArray) -> tuple[FloatArray, FloatArray]:
 
 def _enough(found: BoolArray, rays: int, what: str) -> None:
     if found.sum() < max(MIN_RIM_SHARE * rays, 6):
-        raise NoHoleError(
-            f"no round rim: {what} on only {int(found.sum())} of {rays} rays "
-            f"({math.ceil(MIN_RIM_SHARE * rays)} needed; a hole at the image's border, or "
-            "too small for its blur?)")
+        raise _too_few(int(found.sum()), rays, what)
+
+
+def _too_few(found: int, rays: int, what: str) -> NoHoleError:
+    return NoHoleError(
+        f"no round rim: {what} on only {found} of {rays} rays "
+        f"({math.ceil(MIN_RIM_SHARE * rays)} needed; a hole at the image's border, or "
+        "too small for its blur?)")
 
 
 def find_hole(
@@ -747,24 +789,43 @@ def find_hole(
         high = np.full(rays, 2.0 * origin.radius + STEP_PX)
     else:
         low, high = np.zeros(rays), np.full(rays, math.hypot(rows, cols))
-    kind, first = _outer_rim(patch, _Rays(origin.u, origin.v, theta), (low, high),
-                             (origin.polarity,) if polarity is not None else
-                             (origin.polarity, _OTHER[origin.polarity]),
-                             0.5 * threshold, scale)
-    sign = _sign(kind)
+    rays_from = _Rays(origin.u, origin.v, theta)
+    tried = ((origin.polarity,) if polarity is not None else
+             (origin.polarity, _OTHER[origin.polarity]))
+    image_c = image_centre(grey) if centre is None else centre
+    try:
+        kind, first = _outer_rim(patch, rays_from, (low, high), tried, 0.5 * threshold, scale)
+        return _rim_from(patch, first, (kind,), threshold, scale, image_c, (u_off, v_off))
+    except NoHoleError as error:
+        if len(tried) == 1:
+            raise
+        # neither polarity alone: both together, ray by ray (_merged)
+        merged = _signed_pass(patch, rays_from, (low, high), tried, 0.5 * threshold, scale)
+        try:
+            return _rim_from(patch, merged, tried, threshold, scale, image_c, (u_off, v_off))
+        except NoHoleError:
+            raise error from None
+
+
+def _rim_from(patch: npt.NDArray[np.float32], first: _Pass, kinds: Polarities,
+              threshold: float, scale: float, image_c: tuple[float, float],
+              offset: tuple[int, int]) -> Hole:
+    """Steps 4 and 5 from the first pass's rim, the step's signs `kinds`."""
+    rays = first.rays.theta.size
     found = np.isfinite(first.located.radius)
     _enough(found, rays, "the rim was located")
     u, v = _points(first, found)
     fit = _fit_ellipse(u, v)
     e = fit.ellipse()
     # Step 5: again from the fitted centre, in a band about the fitted rim.
-    again = _Rays(e.u, e.v, theta)
-    expected = e.radius_towards(e.u, e.v, theta)
+    again = _Rays(e.u, e.v, first.rays.theta)
+    expected = e.radius_towards(e.u, e.v, first.rays.theta)
     margin = np.maximum(BAND_PX + 2 * first.sigma, 0.15 * expected)
-    second = _ray_pass(patch, again, (np.maximum(expected - margin, 0.0), expected + margin),
-                       sign, 0.5 * threshold, scale)
-    image_c = image_centre(grey) if centre is None else centre
-    return _result(second, image_c, (u_off, v_off), kind, threshold, scale)
+    second = _signed_pass(patch, again,
+                          (np.maximum(expected - margin, 0.0), expected + margin), kinds,
+                          0.5 * threshold, scale)
+    kind = kinds[0] if len(kinds) == 1 else _most_rays(second)
+    return _result(second, image_c, offset, kind, threshold, scale)
 
 
 def _result(p: _Pass, image_c: tuple[float, float], offset: tuple[int, int],

@@ -61,3 +61,56 @@ def test_holes_land_in_the_table_frame_where_they_truly_are(tmp_path: Path) -> N
         assert fields["axis_angle"]["value"] == pytest.approx(
             fields["nominal_angle"]["value"], abs=ANGLE_DEG)  # deg
         assert fields["u_x_um"]["unit"] == "µm" and fields["u_x_um"]["value"] > 0
+
+
+ONE_BLIND_HOLE = """\
+procedure blade_holes()
+    return [{name: "B1", diameter: 0.31 mm, entry: (-1.0 mm, 0.0 mm, 15.0 mm), \\
+        direction: (0.8829476, 0.4694716, 0.0)}]
+end
+"""
+BLIND_PLATE = """
+[[objects]]
+kind = "cuboid"
+name = "plate"
+size = [2.0, 30.0, 30.0]
+position = [0.0, 0.0]
+texture_rms = 0.03
+
+[[objects.holes]]
+name = "B1"
+diameter = 0.3091
+entry = [-1.0, 0.0, 15.0]
+direction = [0.8829, 0.4694, 0.0052]
+depth = 0.5141
+"""
+
+
+def test_a_blind_hole_on_a_face_turned_28_degrees_from_the_view_is_measured(
+        tmp_path: Path) -> None:
+    """A blind hole Ø0.31 mm, 0.51 mm deep, leaning 28° round a plate (a drawn scene's,
+    2×): turned to the view, the face is turned 28° from it, and seen down the drill the
+    bore's lit flat bottom is the sharpest thing in view at its own depth. The coarse focus
+    on a strip of columns through the whole hole peaked there ("focus curve peaks at the
+    upper end of the range"); on the face above the rim it finds the face. Measured here:
+    position errors (x, y, z) −0.4, +0.1, +0.2 µm, diameter +1.1 µm."""
+    cal = run_program(CALIBRATE, SCENES / "calibrate_axis.toml", tmp_path / "cal",
+                      tmp_path / "cal.sqlite", decimation=4)
+    assert cal.exit_code == 0, cal.result.get("error")
+    program = tmp_path / "measure_holes.mprog"
+    shutil.copy(PROGRAMS / "measure_holes.mprog", program)
+    (tmp_path / "parts").mkdir()
+    (tmp_path / "parts" / "blade_holes.mprog").write_text(ONE_BLIND_HOLE, encoding="utf-8")
+    default = (SCENES / "measure_holes.toml").read_text("utf-8")
+    scene = tmp_path / "plate.toml"
+    scene.write_text(default[:default.index("[[objects]]")] + BLIND_PLATE, encoding="utf-8")
+    run = run_program(program, scene, tmp_path / "holes", tmp_path / "cal.sqlite",
+                      decimation=2)
+    assert run.exit_code == 0, run.result.get("error") or run.result["checks"]
+    bore, = reveal_truth(VirtualMachine(load_scene(scene), decimation=2)).holes_in_table_frame()
+    fields = run.result["values"]["holes"]["value"][0]["value"]
+    errors_um = [(m - t) * UM_PER_MM
+                 for m, t in zip(fields["position"]["value"], bore.entry_mm, strict=True)]
+    assert max(map(abs, errors_um)) <= POSITION_UM, errors_um
+    diameter_um = (fields["diameter"]["value"] - 2 * bore.radius_mm) * UM_PER_MM
+    assert abs(diameter_um) <= DIAMETER_UM, diameter_um

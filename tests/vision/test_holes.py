@@ -316,3 +316,32 @@ def test_a_blind_holes_rim_is_the_mouth_not_its_lit_bottom(
     assert found.centre_u_px == pytest.approx((cols - 1) / 2, abs=0.1)
     assert found.centre_v_px == pytest.approx((rows - 1) / 2, abs=0.1)
     assert found.diameter_px == pytest.approx(true_d, rel=0.005)
+
+
+def test_a_blind_hole_on_a_face_shaded_across_its_level_is_found_by_both_steps() -> None:
+    """A blind hole Ø1.27 mm, 1.59 mm deep, its drill along the view on a Ø9 mm tube whose
+    face there is turned 30° from it (a drawn scene's, rendered at 2×): the lit bottom
+    (2923 DN) is about as bright as the face on one side of the rim (2460–2990 DN) and far
+    brighter than the face turning away on the other (950–1380 DN). The step is "dark" on
+    one side and "bright" on the other, neither on half the rays: before, "no rim found
+    on 238 of 360 rays". Both together, ray by ray, find it. The sides of the rim lie
+    ±0.37 mm out of focus, which pulls them ±3 px (the centre 3.2 px off)."""
+    from tests.drivers.virtual.scenes import machine, scene_text
+    from tests.drivers.virtual.test_holes import PX_MM, look_at_hole
+    from tests.drivers.virtual.test_holes import hole as scene_hole
+
+    radius_mm, turn = 4.494, math.radians(30.0)
+    entry = f"[{-radius_mm * math.cos(turn)!r}, {-radius_mm * math.sin(turn)!r}, 20.0]"
+    part = ('[[objects]]\nkind = "cylinder"\nname = "tube"\ntexture_rms = 0.03\n'
+            "size = [8.988, 40.0]\ncavity = 5.521\n"
+            + scene_hole(diameter=1.27, entry=entry, direction="[1.0, 0.0, 0.0]",
+                         depth="1.59"))
+    pixels = look_at_hole(machine(scene_text(part), decimation=2), "h")
+    rows, cols = pixels.shape
+    true_d = 1.27 / (PX_MM / 2)  # 2×: 2.3 µm pixels
+    found = find_hole(pixels, start=((cols - 1) / 2, (rows - 1) / 2),
+                      expected_diameter_px=true_d, full_scale_level=TWELVE_BIT)
+    assert found.points_used >= 0.5 * found.rays
+    assert found.centre_u_px == pytest.approx((cols - 1) / 2, abs=4.0)
+    assert found.centre_v_px == pytest.approx((rows - 1) / 2, abs=0.5)
+    assert found.diameter_px == pytest.approx(true_d, rel=0.005)
