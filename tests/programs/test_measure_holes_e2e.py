@@ -18,8 +18,10 @@ measures the others, and shows why they are left out here (docs/calibration.md, 
 - a compound lean: its diameter, the rim's width across the drill's image, errs by 1.9 µm
   RMS over 109 such holes, up to 10 µm;
 - a blind hole: its flat bottom faces the camera and returns the light as the face does;
-  18 of 237 still abort in the benchmark (15 at the strip's coarse focus, all leaning
-  25–30° round the part);
+  18 of 237 aborted in the benchmark, all leaning 25–30° round the part (15 at the strip's
+  coarse focus, which the bottom's edge drew to its own depth; the strip now stands above
+  the rim), and each now measures when rerun alone, but one still aborts at its rim
+  within its scene's run (test_measure_holes.py has a measured one);
 - a rim near the fine focus band: the program starts the band 0.08 mm above D/(2 cos ε)
   for a rim leaning ε along the part; here each rim stays 20 µm further below it.
 """
