@@ -213,6 +213,40 @@ def interpolated(defocus: Callable[[Roi], Vec], share: Shader | None = None) -> 
     return hat
 
 
+def traced(depth: Callable[[Roi], Image], focus: float, share: Shader | None = None) -> Hat:
+    """The hat at the defocus `depth(roi) − focus` of a traced surface (float32 depths, mm),
+    times `share(roi)` if given: `interpolated`, in the field's own float32, three times
+    faster than np.interp (which works in float64) over a blade's million pixels.
+
+    A level's hat is 1 at it and 0 at its neighbours (an end level's held beyond it), so it
+    is the least of its pieces' lines, each zero at one knot, clipped to 0…1. The knot is
+    taken off in two float32 parts, its nearest float32 and the rest: near the knot the
+    first difference is exact, so the defocus keeps float64's precision where the hat is
+    steep, and the weights are np.interp's to float32 rounding."""
+    def hat(xp: list[float], fp: Vec) -> Shader:
+        lines = []
+        for x0, x1, f0, f1 in zip(xp[:-1], xp[1:], fp[:-1], fp[1:], strict=True):
+            zero = (x1 if f0 else x0) + focus
+            head = np.float32(zero)
+            lines.append((head, np.float32(zero - float(head)), np.float32((f1 - f0) / (x1 - x0))))
+
+        def weight(roi: Roi) -> Image:
+            d = depth(roi)
+            w: Image | None = None
+            for head, rest, slope in lines:
+                line = d - head  # a new array
+                line -= rest
+                line *= slope
+                w = line if w is None else np.minimum(w, line, out=w)
+            assert w is not None  # a hat has two knots at least
+            np.clip(w, np.float32(0.0), np.float32(1.0), out=w)
+            if share is not None:
+                w *= share(roi)
+            return w
+        return weight
+    return hat
+
+
 def blended_patches(whole: pg.Polygon, levels: list[float], focus_x: float, shade: Shader,
                     hat: Hat, support: Callable[[float, float], list[pg.Polygon]],
                     share: Shader | None = None, key: Hashable | None = None,
@@ -593,14 +627,12 @@ class Cylinder:
         def shade(roi: Roi) -> Image:
             return surface(roi)[0].copy()
 
-        def defocus(roi: Roi) -> Vec:
-            out: Vec = surface(roi)[1].astype(np.float64)
-            out -= wx
-            return out
+        def depth(roi: Roi) -> Image:
+            return surface(roi)[1]  # x of the surface from the base's
 
         cap_band = self._cap_band(visible, along, view.pixel_mm)
         if cap_band is None:
-            return blended_patches(visible, levels, focus_x, shade, interpolated(defocus),
+            return blended_patches(visible, levels, focus_x, shade, traced(depth, wx),
                                    support)
         band, cap_grad = cap_band
         # the cap's plane: x = cap_grad · (u, v, 1) + focus x
@@ -616,9 +648,9 @@ class Cylinder:
             return surface(roi)[2].copy()
 
         return (blended_patches(visible, levels, focus_x, shade,
-                                interpolated(defocus, on_side), support, on_side)
+                                traced(depth, wx, on_side), support, on_side)
                 + blended_patches(band, cap_levels, focus_x, shade,
-                                  interpolated(defocus, on_cap),
+                                  traced(depth, wx, on_cap),
                                   lambda lo, hi: [_strip(band, cap_grad, lo, hi)], on_cap))
 
     def _cap_band(self, sil: pg.Polygon, along: Vec, pixel_mm: float

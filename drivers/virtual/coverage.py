@@ -96,6 +96,13 @@ def coverage(poly: Polygon, roi: Roi) -> npt.NDArray[np.float32]:
                          np.concatenate([h * (1.0 - frac), h * frac]), rows, cols)
 
 
+_RESIDUE = 1e-9
+"""A running sum below this (px²) is cancellation residue, not area: a row's pieces sum to
+zero past the outline only to float64 rounding (up to about 1e-15 seen), which left a
+Ø1.2 mm mouth's whole box covered (235 000 pixels outside the rim at 1e-16 each: traced
+into the bore, and each blur level of the bore spread over the box)."""
+
+
 def _running_sums(at: npt.NDArray[np.intp], weights: npt.NDArray[np.float64], rows: int,
                   cols: int) -> npt.NDArray[np.float32]:
     """|running sum| along each row of the pieces' weights, at most 1, as an image.
@@ -114,6 +121,8 @@ def _running_sums(at: npt.NDArray[np.intp], weights: npt.NDArray[np.float64], ro
     starts, level = at[first], np.cumsum(np.add.reduceat(weights, first))
     inside = starts < n
     starts, level = starts[inside], level[inside]
-    values = np.minimum(np.abs(np.concatenate([[0.0], level])), 1.0).astype(np.float32)
+    values = np.minimum(np.abs(np.concatenate([[0.0], level])), 1.0)
+    values[values < _RESIDUE] = 0.0  # what the sums leave beside the outline: no area
+    values = values.astype(np.float32)
     runs = np.diff(np.concatenate([[0], starts, [n]]))
     return np.repeat(values, runs).reshape(rows, cols)

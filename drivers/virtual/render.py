@@ -22,13 +22,14 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
+from dataclasses import replace
 
 import cv2
 import numpy as np
 import numpy.typing as npt
 
 from rotcal.drivers.virtual import polygons as pg
-from rotcal.drivers.virtual.bodies import Body, FieldCache, Lighting, Patch, within_reach
+from rotcal.drivers.virtual.bodies import Body, FieldCache, Lighting, Patch, Shader, within_reach
 from rotcal.drivers.virtual.coverage import Roi, bounding_roi, coverage
 from rotcal.drivers.virtual.optics import Blur, View, blur_radius_px, gaussian_kernel
 
@@ -108,14 +109,17 @@ def render(bodies: list[Body], view: View, blur: Blur, lighting: Lighting,
     h, w = view.height_px, view.width_px
     image: npt.NDArray[np.float32] | None = None  # made by the first patch's blur, if it can
     fields = None if layers is None else layers.fields
-    sils = [b.silhouette(view, fields) for b in bodies]
-    seen = [within_reach(s, view, blur) for s in sils]
-    front = _occluders(bodies, sils, seen, view)
+    sensor = _sensor_view(view)
+    sils = [b.silhouette(sensor, fields) for b in bodies]
+    seen = [within_reach(s, sensor, blur) for s in sils]
+    front = [[_moved_polygon(p, view.window) for p in hiding]
+             for hiding in _occluders(bodies, sils, seen, sensor)]
     for body, sil, visible, hiding in zip(bodies, sils, seen, front, strict=True):
         if pg.is_empty(sil):
             continue
         apertures: dict[Hashable, _Aperture] = {}
-        for patch in body.patches(view, blur, lighting, visible, fields):
+        for whole_patch in body.patches(sensor, blur, lighting, visible, fields):
+            patch = _on_window(whole_patch, view.window)
             sigma_px = blur.sigma_mm(patch.depth_mm - view.focus_mm[0]) / view.pixel_mm
             reach = blur_radius_px(sigma_px) + 1.0
             poly = pg.clip_rect(patch.polygon, -reach, -reach, w - 1 + reach, h - 1 + reach)
@@ -134,6 +138,42 @@ def render(bodies: list[Body], view: View, blur: Blur, lighting: Lighting,
             image = _add_blurred(image, (h, w), lighting.backlight, layer, roi, sigma_px,
                                  clip)
     return np.full((h, w), lighting.backlight, dtype=np.float32) if image is None else image
+
+
+def _sensor_view(view: View) -> View:
+    """The view of the whole sensor that `view` is a window of (`view` itself when it is
+    the whole sensor's): the bodies' patches are made in it, so that what a body keeps
+    (bodies.FieldCache: a blade's traced surface, its bores) serves every window of a
+    pose alike, and a window's pixels are the whole frame's, computed alike."""
+    rows, columns = view.sensor_px or (view.height_px, view.width_px)
+    if view.window == (0, 0) and (view.height_px, view.width_px) == (rows, columns):
+        return view
+    return replace(view, width_px=columns, height_px=rows, window=(0, 0),
+                   sensor_px=(rows, columns))
+
+
+def _moved_polygon(poly: pg.Polygon, window: tuple[int, int]) -> pg.Polygon:
+    """A polygon in the sensor's pixels in those of a window whose first pixel is the
+    sensor's `window` (u0, v0)."""
+    return poly if window == (0, 0) else poly - np.array(window, dtype=np.float64)
+
+
+def _on_window(patch: Patch, window: tuple[int, int]) -> Patch:
+    """A patch of the sensor's view (`_sensor_view`) in a window's pixels: its polygons
+    moved by the window's first pixel (u0, v0), its shaders asked over the sensor's ROI."""
+    if window == (0, 0):
+        return patch
+    du, dv = window
+
+    def moved(shader: Shader) -> Shader:
+        return lambda roi: shader(Roi(roi.u0 + du, roi.v0 + dv, roi.u1 + du, roi.v1 + dv))
+
+    return Patch(_moved_polygon(patch.polygon, window), patch.depth_mm, moved(patch.shade),
+                 None if patch.weight is None else moved(patch.weight),
+                 tuple(_moved_polygon(c, window) for c in patch.cutouts), patch.key,
+                 None if patch.unweighted is None else moved(patch.unweighted),
+                 None if patch.aperture is None else (
+                     _moved_polygon(patch.aperture[0], window), patch.aperture[1]))
 
 
 _Aperture = tuple[Roi, npt.NDArray[np.float32]]
@@ -275,7 +315,11 @@ def _add_blurred(image: npt.NDArray[np.float32] | None, shape: tuple[int, int],
         # the layer cut (or padded with zeros) to the output window widened by r
         src = _cut(layer, roi, Roi(window.u0 - r, window.v0 - r, window.u1 + r,
                                    window.v1 + r))
-        blurred = _blurred(src, sigma_px, backlight if whole else 0.0)[r:-r, r:-r]
+        boxes = None if whole or sigma_px >= 2 * _COARSE_SIGMA_PX else _sparse_boxes(src, r)
+        if boxes is None:
+            blurred = _blurred(src, sigma_px, backlight if whole else 0.0)[r:-r, r:-r]
+        else:
+            blurred = _blurred_boxes(src, boxes, sigma_px)
     if clip is not None:
         blurred = blurred * _share_over(clip, window)
     if whole:
@@ -284,6 +328,98 @@ def _add_blurred(image: npt.NDArray[np.float32] | None, shape: tuple[int, int],
         image = np.full(shape, backlight, dtype=np.float32)
     image[window.v0:window.v1, window.u0:window.u1] += blurred
     return image
+
+
+_CELL_PX = 16  # a sparse layer's light is found in cells of this many pixels square
+_DENSE = 0.5  # a layer with light in more than this share of its cells is blurred whole
+_BOX_OVERHEAD = 200_000  # a box's own cost (a filter's call), as pixels × taps
+_MAX_BOXES = 64
+
+
+def _sparse_boxes(src: npt.NDArray[np.float32], r: int
+                  ) -> list[tuple[int, int, int, int]] | None:
+    """Boxes (v0, v1, u0, u1 of `src`, each its cells' span) that hold all of a sparse
+    layer's light and cost less to blur one by one (each widened by the blur's radius r)
+    than the whole, or None when the layer is dense or one box is as cheap.
+
+    A bore's blur levels are thin crescents along its rim (the wall seen at each depth)
+    across a box the mouth's size: at full resolution a Ø1.2 mm bore's 17 levels hold
+    10 000 of its box's 800 000 pixels. The light is found in cells of `_CELL_PX`, and the
+    occupied cells' box is halved along its longer side while the halves, each shrunk to
+    its own occupied cells, cost less (pixels × taps, and `_BOX_OVERHEAD` a box)."""
+    h, w = src.shape
+    if h * w < 4 * _CELL_PX ** 2 or np.count_nonzero(src[::_CELL_PX, ::_CELL_PX]) > (
+            _DENSE * math.ceil(h / _CELL_PX) * math.ceil(w / _CELL_PX)):
+        return None  # small, or light in most of a sample of its pixels: dense
+    lit = src != 0.0
+    rows = np.logical_or.reduceat(lit, np.arange(0, h, _CELL_PX), axis=0)
+    cells = np.logical_or.reduceat(rows, np.arange(0, w, _CELL_PX), axis=1)
+    if cells.mean() > _DENSE:
+        return None
+    taps = 2 * r + 1
+
+    def shrunk(v0: int, v1: int, u0: int, u1: int) -> tuple[int, int, int, int] | None:
+        block = cells[v0:v1, u0:u1]
+        across, down = np.flatnonzero(block.any(axis=0)), np.flatnonzero(block.any(axis=1))
+        if across.size == 0:
+            return None
+        return v0 + int(down[0]), v0 + int(down[-1]) + 1, u0 + int(across[0]), \
+            u0 + int(across[-1]) + 1
+
+    def cost(box: tuple[int, int, int, int]) -> float:
+        v0, v1, u0, u1 = box
+        return ((v1 - v0) * _CELL_PX + 2 * r) * ((u1 - u0) * _CELL_PX + 2 * r) * taps \
+            + _BOX_OVERHEAD
+
+    first = shrunk(0, cells.shape[0], 0, cells.shape[1])
+    if first is None:
+        return []
+    todo: list[tuple[int, int, int, int]] = [first]
+    done: list[tuple[int, int, int, int]] = []
+    while todo:
+        box = todo.pop()
+        v0, v1, u0, u1 = box
+        if len(done) + len(todo) + 2 > _MAX_BOXES or max(v1 - v0, u1 - u0) < 2:
+            done.append(box)
+            continue
+        if v1 - v0 >= u1 - u0:
+            m = (v0 + v1) // 2
+            halves = [shrunk(v0, m, u0, u1), shrunk(m, v1, u0, u1)]
+        else:
+            m = (u0 + u1) // 2
+            halves = [shrunk(v0, v1, u0, m), shrunk(v0, v1, m, u1)]
+        kept = [b for b in halves if b is not None]
+        if sum(cost(b) for b in kept) < cost(box):
+            todo += kept
+        else:
+            done.append(box)
+    if done == [(0, cells.shape[0], 0, cells.shape[1])]:
+        return None  # the whole layer
+    return [(v0 * _CELL_PX, min(v1 * _CELL_PX, h), u0 * _CELL_PX, min(u1 * _CELL_PX, w))
+            for v0, v1, u0, u1 in done]
+
+
+def _blurred_boxes(src: npt.NDArray[np.float32], boxes: list[tuple[int, int, int, int]],
+                   sigma_px: float) -> npt.NDArray[np.float32]:
+    """`_blurred(src, sigma_px)[r:-r, r:-r]` (below the coarse grid's widths) when all of
+    src's light lies in the boxes (`_sparse_boxes`): each box blurred alone, zeros beyond
+    it, and added where its blur falls; the same sums, in another order."""
+    kernel = gaussian_kernel(sigma_px)
+    r = (len(kernel) - 1) // 2
+    h, w = src.shape
+    out = np.zeros((h - 2 * r, w - 2 * r), dtype=np.float32)
+    for v0, v1, u0, u1 in boxes:
+        part = cv2.copyMakeBorder(src[v0:v1, u0:u1], r, r, r, r, cv2.BORDER_CONSTANT,
+                                  value=0.0)
+        spread = cv2.sepFilter2D(part, cv2.CV_32F, kernel, kernel,
+                                 borderType=cv2.BORDER_CONSTANT)
+        # spread[a, b] is the blur at src (v0 − r + a, u0 − r + b), out's (… − r)
+        a0, b0 = max(0, 2 * r - v0), max(0, 2 * r - u0)
+        a1, b1 = min(spread.shape[0], h - v0), min(spread.shape[1], w - u0)
+        if a0 < a1 and b0 < b1:
+            out[v0 - 2 * r + a0:v0 - 2 * r + a1, u0 - 2 * r + b0:u0 - 2 * r + b1] += \
+                spread[a0:a1, b0:b1]
+    return out
 
 
 def _cut(layer: npt.NDArray[np.float32], roi: Roi, to: Roi) -> npt.NDArray[np.float32]:

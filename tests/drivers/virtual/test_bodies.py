@@ -12,6 +12,7 @@ import pytest
 
 from rotcal.drivers.virtual import bodies
 from rotcal.drivers.virtual.bodies import FieldCache
+from rotcal.drivers.virtual.coverage import Roi
 
 Make = Callable[[], tuple[npt.NDArray[np.float32], ...]]
 
@@ -54,3 +55,22 @@ def test_the_newest_field_is_held_even_alone_past_the_bound(
     fields.field(*maker(made, "big", 100))
     fields.field(*maker(made, "big", 100))
     assert made == ["big"]
+
+
+@pytest.mark.parametrize(("xp", "fp"), [([0.034, 0.070, 0.109], [0.0, 1.0, 0.0]),
+                                         ([-0.035, 0.0], [1.0, 0.0]),
+                                         ([1.405, 1.718], [0.0, 1.0])])
+def test_a_traced_surface_s_hat_is_np_interp_s_in_float32(xp: list[float], fp: list[float]
+                                                           ) -> None:
+    """bodies.traced: a level's hat over a float32 depth field (a blade's first hits, mm
+    from its base, about −3 mm), in float32, within float32's rounding of np.interp of the
+    defocus in float64 (the knots are taken off in two parts, so the steep hat keeps the
+    depth's precision)."""
+    focus = -3.1  # the focal plane's x from the base's, mm
+    depth = (focus + np.random.default_rng(2).uniform(-0.1, 1.9, (40, 50))).astype(np.float32)
+    roi = Roi(0, 0, 50, 40)
+    got = bodies.traced(lambda r: depth, focus)(xp, np.array(fp))(roi)
+    want = np.interp(depth.astype(np.float64) - focus, xp, fp)
+    assert got.dtype == np.float32
+    assert float(np.abs(got - want).max()) < 2e-7
+    assert (got > 0).any() and (got < 1).any()

@@ -100,3 +100,20 @@ def test_clip_keeps_the_inside_in_order() -> None:
     half = pg.clip_halfplane(square, (1.0, 0.0), 1.0)  # u ≤ 1
     assert math.isclose(pg.signed_area(half), 4.0)
     assert np.allclose(np.sort(half[:, 0]), [0.0, 0.0, 1.0, 1.0])
+
+
+def test_a_many_sided_rim_covers_nothing_outside_it() -> None:
+    """A bore's rim (1611 sides, Ø1.2 mm at full resolution): the running sums leave
+    float64 residue beside the outline (up to 1e-15 per pixel, before), which is no area;
+    every pixel whose centre lies 1 px or more outside the circle has coverage 0 exactly,
+    and the area is still the polygon's."""
+    phi = np.linspace(0.0, 2.0 * math.pi, 1611, endpoint=False)
+    rim = np.column_stack([527.3 + 525.7 * np.cos(phi), 527.9 + 525.7 * np.sin(phi)])
+    roi = bounding_roi(rim)
+    cov = coverage(rim, roi)
+    u = np.arange(roi.u0, roi.u1)[None, :] - 527.3
+    v = np.arange(roi.v0, roi.v1)[:, None] - 527.9
+    outside = np.hypot(u, v) > 525.7 + 1.0
+    assert outside.sum() > 200_000 and not cov[outside].any()
+    assert math.isclose(float(cov.sum(dtype=np.float64)), abs(pg.signed_area(rim)),
+                        rel_tol=1e-9)

@@ -60,3 +60,34 @@ def test_a_wide_layer_is_blurred_by_the_gaussian(sigma_px: float, tol: float) ->
     layer[:, 80:] = 0.2  # an edge across the image
     got = laid(layer, roi, sigma_px, first=True)
     assert float(np.abs(got - direct(layer, roi, sigma_px)).max()) < tol
+
+
+@pytest.mark.parametrize("sigma_px", [0.8, 2.7, 7.9])
+def test_a_sparse_layer_is_blurred_box_by_box_as_whole(sigma_px: float) -> None:
+    """A layer whose light lies in a thin arc and a far speck (a bore's blur level: the
+    wall seen at one depth along its rim) is blurred in boxes round its light
+    (render._sparse_boxes), each alone: the sum is the whole layer's blur."""
+    shape = (400, 520)
+    roi = Roi(-30, -20, 490, 380)
+    layer = np.zeros(roi.shape, dtype=np.float32)
+    v, u = np.mgrid[0:roi.shape[0], 0:roi.shape[1]]
+    radius = np.hypot(u - 260.0, v - 150.0)
+    layer[(radius > 200.0) & (radius < 203.0) & (v > 150)] = 0.3  # the lower half-ring
+    layer[30:32, 480:483] = -0.2  # a speck in the far corner (light below the backlight)
+    image = np.full(shape, BACKLIGHT, dtype=np.float32)
+    r = blur_radius_px(sigma_px)
+    src = render._cut(layer, roi, Roi(-r, -r, shape[1] + r, shape[0] + r))
+    boxes = render._sparse_boxes(src, r)
+    assert boxes is not None and len(boxes) >= 2  # the speck apart from the arc
+    assert sum((v1 - v0) * (u1 - u0) for v0, v1, u0, u1 in boxes) < src.size / 2
+    out = render._add_blurred(image, shape, BACKLIGHT, layer, roi, sigma_px)
+    assert out is not None
+    k = gaussian_kernel(sigma_px)
+    whole = cv2.sepFilter2D(src, cv2.CV_32F, k, k, borderType=cv2.BORDER_CONSTANT)[r:-r, r:-r]
+    assert float(np.abs(out - (whole + BACKLIGHT)).max()) < 1e-7
+
+
+def test_a_dense_layer_is_blurred_whole() -> None:
+    src = np.random.default_rng(5).uniform(0.0, 1.0, (300, 300)).astype(np.float32)
+    src[:, :100] = 0.0  # a third dark: dense all the same
+    assert render._sparse_boxes(src, 12) is None

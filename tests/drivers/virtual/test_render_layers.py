@@ -14,6 +14,7 @@ import pytest
 
 from rotcal.drivers.virtual import VirtualMachine, bodies, holes, load_scene, render
 from rotcal.drivers.virtual.bodies import Patch
+from rotcal.machine import Window
 from tests.drivers.virtual.scenes import PAPER_ORIGIN, machine, scene_text
 
 FACE_X = float(PAPER_ORIGIN[0] - 10.0)
@@ -116,3 +117,22 @@ def test_a_focus_scan_over_the_drilled_blade_traces_it_once_and_renders_as_afres
     vm.axes.move_to({"Y": H3_POSE["Y"] + 0.0005})
     vm.camera._radiance()
     assert made[0] == before + first
+
+
+def test_the_windows_of_a_pose_share_the_blade_s_traced_fields(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The bodies' patches are made in the whole sensor's view (render._sensor_view), so
+    a strip and a band window of the pose traced for the whole frame trace nothing again,
+    and their pixels are the whole frame's there (to float rounding: their blur levels are
+    cut at the window's reach)."""
+    vm = VirtualMachine(load_scene(SCENES / "measure_holes.toml"), decimation=8)
+    vm.table.rotate_to(H3_TABLE_DEG)
+    vm.axes.move_to(H3_POSE)
+    made = fields_traced(monkeypatch)
+    rows, columns = vm.camera.shape
+    full = vm.camera._radiance()
+    traced = made[0]
+    for u0, v0, width, height in ((95, 0, 66, rows), (111, 0, 34, 23)):
+        part = vm.camera._radiance(Window(u0, v0, width, height, (rows, columns)))
+        assert made[0] == traced
+        assert np.abs(part - full[v0:v0 + height, u0:u0 + width]).max() <= 2e-6
