@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rotcal.drivers.virtual import polygons as pg
-from rotcal.drivers.virtual.coverage import Roi, bounding_roi
+from rotcal.drivers.virtual.coverage import Roi, bounding_roi, coverage
 from rotcal.drivers.virtual.optics import Blur, View, blur_radius_px
 from rotcal.drivers.virtual.texture import TEXEL_MM, TILE_TEXELS, sample_plane
 
@@ -358,7 +358,11 @@ class ConvexPolyhedron:
                 np.array([f.normal for f in self.faces]).tobytes())
 
     def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon,
-                fields: FieldCache | None = None) -> list[Patch]:
+                fields: FieldCache | None = None, cutouts: tuple[pg.Polygon, ...] = ()
+                ) -> list[Patch]:
+        """Each face turned to the camera, in strips by its depth; `cutouts` are the
+        drilled body's to set on the patches (`Patch.cutouts`; a face's layer is kept
+        with them, render.LayerCache)."""
         plane = view.plane_affine()  # (y, z) = plane · (u, v, 1)
         focus_x = view.focus_mm[0]
         out: list[Patch] = []
@@ -562,7 +566,8 @@ class Cylinder:
                 self.height_mm, self.cavity_radius_mm)
 
     def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon,
-                fields: FieldCache | None = None) -> list[Patch]:
+                fields: FieldCache | None = None, cutouts: tuple[pg.Polygon, ...] = ()
+                ) -> list[Patch]:
         """The side, cut into strips along the projected axis by the depth of its front,
         and the cap that faces the camera (if the axis tilts), cut by its plane's depth.
 
@@ -571,6 +576,14 @@ class Cylinder:
         the rim's depth changing along the visible length. The surface's shade and depth
         are traced once over the visible box and kept in `fields` (a cache of this view's
         only when None): a focus scan only moves their defocus.
+
+        With `cutouts` (a drilled tube's mouths, convex, on the patches as
+        `Patch.cutouts`), the coverage of the visible surface less them, times (L − B), is
+        kept over the box too (`Patch.unweighted`, what every level weights): cutting
+        rims of 1000 vertices and more out of each level's coverage at each capture was a
+        tenth of a focus scan's CPU on measure_holes' blade, and the levels' weights then
+        add up to 1 on every pixel along their strips' edges too (a level's strip cut
+        there a pixel's share a hat's small weight wants: up to 5e-4 short before).
         """
         if pg.is_empty(visible):
             return []
@@ -630,10 +643,30 @@ class Cylinder:
         def depth(roi: Roi) -> Image:
             return surface(roi)[1]  # x of the surface from the base's
 
+        def bare() -> tuple[Image]:
+            """(L − B) · the coverage of the visible surface less the cut-outs, over the
+            box (alone in a tuple, a field's form)."""
+            cov = coverage(visible, box)
+            for cut in cutouts:
+                inner = pg.intersect(cut, visible)
+                if not pg.is_empty(inner):
+                    cov -= coverage(inner, box)
+            np.maximum(cov, np.float32(0.0), out=cov)
+            out = surface(box)[0] - np.float32(lighting.backlight)
+            out *= cov
+            return (out,)
+
+        def kept_bare(roi: Roi) -> Image:
+            """`bare` over an ROI inside the box (every patch's is), a new array."""
+            held, = fields.field((*key, "unweighted", visible.tobytes(),
+                                  tuple(c.tobytes() for c in cutouts)), bare)
+            return held[roi.v0 - box.v0:roi.v1 - box.v0, roi.u0 - box.u0:roi.u1 - box.u0].copy()
+
+        unweighted = kept_bare if cutouts else None
         cap_band = self._cap_band(visible, along, view.pixel_mm)
         if cap_band is None:
             return blended_patches(visible, levels, focus_x, shade, traced(depth, wx),
-                                   support)
+                                   support, unweighted=unweighted)
         band, cap_grad = cap_band
         # the cap's plane: x = cap_grad · (u, v, 1) + focus x
         cap_grad = cap_grad @ np.vstack([plane, [0.0, 0.0, 1.0]]) - np.array(
@@ -648,10 +681,12 @@ class Cylinder:
             return surface(roi)[2].copy()
 
         return (blended_patches(visible, levels, focus_x, shade,
-                                traced(depth, wx, on_side), support, on_side)
+                                traced(depth, wx, on_side), support, on_side,
+                                unweighted=unweighted)
                 + blended_patches(band, cap_levels, focus_x, shade,
                                   traced(depth, wx, on_cap),
-                                  lambda lo, hi: [_strip(band, cap_grad, lo, hi)], on_cap))
+                                  lambda lo, hi: [_strip(band, cap_grad, lo, hi)], on_cap,
+                                  unweighted=unweighted))
 
     def _cap_band(self, sil: pg.Polygon, along: Vec, pixel_mm: float
                   ) -> tuple[pg.Polygon, Vec] | None:

@@ -107,6 +107,12 @@ class Solid(Body, Protocol):
     @property
     def shape_key(self) -> Hashable: ...
 
+    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon,
+                fields: FieldCache | None = None, cutouts: tuple[pg.Polygon, ...] = ()
+                ) -> list[Patch]:
+        """Body.patches, knowing the mouths that the drilled body cuts out of them."""
+        ...
+
 
 def bore_problem(solid: Solid, bore: Bore, table_up: Vec) -> tuple[str, str] | None:
     """What is wrong with drilling `bore` into `solid`, as (key, message), or None.
@@ -194,10 +200,10 @@ class Drilled:
         fields = FieldCache() if fields is None else fields
         mouths = [m for b in self.bores for m in self._mouths(b, view, fields)
                   if not pg.is_empty(pg.intersect(m.polygon, visible))]
-        out = self.solid.patches(view, blur, lighting, visible, fields)
+        cuts = tuple(m.polygon for m in mouths)
+        out = self.solid.patches(view, blur, lighting, visible, fields, cuts)
         if not mouths:
             return out
-        cuts = tuple(m.polygon for m in mouths)
         out = [replace(p, cutouts=p.cutouts + cuts) for p in out]
         for m in mouths:
             out += _BoreView(self.solid, m, self.albedo, view, lighting, fields).patches(blur)

@@ -42,10 +42,17 @@ def clip_halfplane(poly: Polygon, normal: tuple[float, float], offset: float) ->
     cross = np.flatnonzero(inside != inside[nxt])
     t = side[cross] / (side[cross] - side[nxt[cross]])
     cuts = poly[cross] + t[:, None] * (poly[nxt[cross]] - poly[cross])
-    keep = np.flatnonzero(inside)
-    # vertex i sorts at 2i, the cut on edge i → i+1 at 2i + 1: the polygon's own order
-    order = np.argsort(np.concatenate([2 * keep, 2 * cross + 1]), kind="stable")
-    out = np.concatenate([poly[keep], cuts])[order]
+    # vertex i comes at 2i, the cut on edge i → i+1 at 2i + 1: the polygon's own order
+    if len(cross) == 2:  # a convex polygon's kept vertices run on from one cut to the other
+        first, last = int(cross[0]), int(cross[1])
+        if inside[first]:  # kept: 0…first, then from last + 1 on
+            out = np.concatenate([poly[:first + 1], cuts, poly[last + 1:]])
+        else:  # kept: first + 1…last
+            out = np.concatenate([cuts[:1], poly[first + 1:last + 1], cuts[1:]])
+    else:
+        keep = np.flatnonzero(inside)
+        order = np.argsort(np.concatenate([2 * keep, 2 * cross + 1]), kind="stable")
+        out = np.concatenate([poly[keep], cuts])[order]
     return out if len(out) >= 3 else EMPTY
 
 

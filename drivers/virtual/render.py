@@ -183,15 +183,21 @@ def _aperture(made: dict[Hashable, _Aperture], aperture: tuple[pg.Polygon, float
               view: View, blur: Blur) -> _Aperture:
     """The share of each pixel's return cone that passes an opening (`Patch.aperture`):
     its coverage blurred by its own defocus, over its box widened by that blur's reach
-    (zero beyond); made once per opening in `made`."""
+    (zero beyond) within the image (a window shows a part of a mouth: a strip through a
+    Ø1.2 mm one, half its box); made once per opening in `made`."""
     poly, x_mm = aperture
     key = (poly.tobytes(), x_mm)
     if key not in made:
         sigma_px = blur.sigma_mm(x_mm - view.focus_mm[0]) / view.pixel_mm
         r = blur_radius_px(sigma_px) + 1
         box = bounding_roi(poly)
-        roi = Roi(box.u0 - r, box.v0 - r, box.u1 + r, box.v1 + r)
-        made[key] = (roi, _blurred(coverage(poly, roi), sigma_px))
+        roi = Roi(max(box.u0 - r, 0), max(box.v0 - r, 0), min(box.u1 + r, view.width_px),
+                  min(box.v1 + r, view.height_px))
+        if roi.u1 <= roi.u0 or roi.v1 <= roi.v0:
+            made[key] = (Roi(0, 0, 0, 0), np.zeros((0, 0), dtype=np.float32))  # none
+        else:  # the coverage within the blur's reach of the ROI: all that reaches it
+            reach = Roi(roi.u0 - r, roi.v0 - r, roi.u1 + r, roi.v1 + r)
+            made[key] = (roi, _blurred(coverage(poly, reach), sigma_px)[r:-r, r:-r])
     return made[key]
 
 
