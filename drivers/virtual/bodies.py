@@ -116,9 +116,10 @@ class Patch:
     # moves along the line of sight: the renderer may keep the patch's layer from one
     # capture to the next (render.LayerCache). None: made afresh each time.
     key: Hashable | None = None
-    # coverage · (L − B) over an ROI inside the polygon's box, when the body keeps it for
-    # every level alike (a bore's mouth): the renderer then only weights it, unless
-    # something hides the patch. None: the renderer makes it from the polygon.
+    # coverage · (L − B) over an ROI inside the polygon's box, read-only, when the body
+    # keeps it for every level alike (a bore's mouth, a drilled tube): the renderer then
+    # only weights it, unless something hides the patch. None: the renderer makes it from
+    # the polygon.
     unweighted: Shader | None = None
     # the opening the patch is seen through, and its depth x (mm), when it lies behind one
     # (a bore's wall and bottom, behind its mouth): the return cone through a pixel meets
@@ -657,10 +658,10 @@ class Cylinder:
             return (out,)
 
         def kept_bare(roi: Roi) -> Image:
-            """`bare` over an ROI inside the box (every patch's is), a new array."""
+            """`bare` over an ROI inside the box (every patch's is), read-only."""
             held, = fields.field((*key, "unweighted", visible.tobytes(),
                                   tuple(c.tobytes() for c in cutouts)), bare)
-            return held[roi.v0 - box.v0:roi.v1 - box.v0, roi.u0 - box.u0:roi.u1 - box.u0].copy()
+            return held[roi.v0 - box.v0:roi.v1 - box.v0, roi.u0 - box.u0:roi.u1 - box.u0]
 
         unweighted = kept_bare if cutouts else None
         cap_band = self._cap_band(visible, along, view.pixel_mm)

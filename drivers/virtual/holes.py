@@ -308,7 +308,7 @@ class _BoreView:
         rim_x = float(b.axis_point(m.axial_mm)[0])
         return blended_patches(poly, levels, self._view.focus_mm[0],
                                lambda roi: self._cut(shade, roi).copy(), hat, support,
-                               unweighted=lambda roi: self._cut(unweighted, roi).copy(),
+                               unweighted=lambda roi: self._cut(unweighted, roi),
                                aperture=(poly, rim_x))
 
     def _cut(self, a: Image, roi: Roi) -> Image:

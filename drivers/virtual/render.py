@@ -235,16 +235,20 @@ def _layer(patch: Patch, pieces: list[pg.Polygon], roi: Roi, backlight: float, h
     coverage · (L − B) when it has one and nothing hides it (the pieces are its polygon,
     clipped beyond every pixel a blur reads)."""
     if patch.unweighted is not None and not hidden:
-        layer = patch.unweighted(roi)  # a fresh array: worked on in place
-    else:
-        cov = coverage(pieces[0], roi)
-        for p in pieces[1:]:
-            cov += coverage(p, roi)
-        if patch.cutouts:
-            _cut_out(cov, pieces, patch.cutouts, roi)
-        layer = patch.shade(roi)  # a fresh array: worked on in place
-        layer -= np.float32(backlight)
-        layer *= cov
+        bare = patch.unweighted(roi)  # read-only: the weight, a fresh array, takes it
+        if patch.weight is None:
+            return bare
+        weighted = patch.weight(roi)
+        weighted *= bare
+        return weighted
+    cov = coverage(pieces[0], roi)
+    for p in pieces[1:]:
+        cov += coverage(p, roi)
+    if patch.cutouts:
+        _cut_out(cov, pieces, patch.cutouts, roi)
+    layer = patch.shade(roi)  # a fresh array: worked on in place
+    layer -= np.float32(backlight)
+    layer *= cov
     if patch.weight is not None:
         layer *= patch.weight(roi)
     return layer
@@ -318,14 +322,16 @@ def _add_blurred(image: npt.NDArray[np.float32] | None, shape: tuple[int, int],
         if whole:
             blurred += np.float32(backlight)
     else:
+        boxes = None if whole or sigma_px >= 2 * _COARSE_SIGMA_PX else _sparse_boxes(layer, r)
+        if boxes is not None:
+            if image is None:
+                image = np.full(shape, backlight, dtype=np.float32)
+            _add_boxes(image, layer, roi, boxes, sigma_px, clip)
+            return image
         # the layer cut (or padded with zeros) to the output window widened by r
         src = _cut(layer, roi, Roi(window.u0 - r, window.v0 - r, window.u1 + r,
                                    window.v1 + r))
-        boxes = None if whole or sigma_px >= 2 * _COARSE_SIGMA_PX else _sparse_boxes(src, r)
-        if boxes is None:
-            blurred = _blurred(src, sigma_px, backlight if whole else 0.0)[r:-r, r:-r]
-        else:
-            blurred = _blurred_boxes(src, boxes, sigma_px)
+        blurred = _blurred(src, sigma_px, backlight if whole else 0.0)[r:-r, r:-r]
     if clip is not None:
         blurred = blurred * _share_over(clip, window)
     if whole:
@@ -357,9 +363,7 @@ def _sparse_boxes(src: npt.NDArray[np.float32], r: int
     if h * w < 4 * _CELL_PX ** 2 or np.count_nonzero(src[::_CELL_PX, ::_CELL_PX]) > (
             _DENSE * math.ceil(h / _CELL_PX) * math.ceil(w / _CELL_PX)):
         return None  # small, or light in most of a sample of its pixels: dense
-    lit = src != 0.0
-    rows = np.logical_or.reduceat(lit, np.arange(0, h, _CELL_PX), axis=0)
-    cells = np.logical_or.reduceat(rows, np.arange(0, w, _CELL_PX), axis=1)
+    cells = _lit_cells(src)
     if cells.mean() > _DENSE:
         return None
     taps = 2 * r + 1
@@ -405,27 +409,48 @@ def _sparse_boxes(src: npt.NDArray[np.float32], r: int
             for v0, v1, u0, u1 in done]
 
 
-def _blurred_boxes(src: npt.NDArray[np.float32], boxes: list[tuple[int, int, int, int]],
-                   sigma_px: float) -> npt.NDArray[np.float32]:
-    """`_blurred(src, sigma_px)[r:-r, r:-r]` (below the coarse grid's widths) when all of
-    src's light lies in the boxes (`_sparse_boxes`): each box blurred alone, zeros beyond
-    it, and added where its blur falls; the same sums, in another order."""
+def _lit_cells(src: npt.NDArray[np.float32]) -> npt.NDArray[np.bool_]:
+    """Which cells of `_CELL_PX` square (the last row and column of cells short) hold
+    light: |value| > 0 anywhere in them."""
+    c = _CELL_PX
+    lit = src != 0.0
+    h, w = lit.shape
+    whole_h, whole_w = h // c, w // c
+    rows = np.empty((-(-h // c), w), dtype=np.bool_)
+    rows[:whole_h] = lit[:whole_h * c].reshape(whole_h, c, w).any(axis=1)
+    if whole_h < rows.shape[0]:
+        rows[whole_h] = lit[whole_h * c:].any(axis=0)
+    cells = np.empty((rows.shape[0], -(-w // c)), dtype=np.bool_)
+    cells[:, :whole_w] = rows[:, :whole_w * c].reshape(-1, whole_w, c).any(axis=2)
+    if whole_w < cells.shape[1]:
+        cells[:, whole_w] = rows[:, whole_w * c:].any(axis=1)
+    return cells
+
+
+def _add_boxes(image: npt.NDArray[np.float32], layer: npt.NDArray[np.float32], roi: Roi,
+               boxes: list[tuple[int, int, int, int]], sigma_px: float,
+               clip: _Aperture | None) -> None:
+    """Add to the image a sparse layer (laid on `roi`) blurred below the coarse grid's
+    widths, times `clip` if given, when all its light lies in the boxes (v0, v1, u0, u1
+    of the layer: `_sparse_boxes`): each box blurred alone, zeros beyond it, and added
+    where its blur falls on the image (the same sums as the whole layer's, in another
+    order); nothing is done over the rest of the layer's window."""
     kernel = gaussian_kernel(sigma_px)
     r = (len(kernel) - 1) // 2
-    h, w = src.shape
-    out = np.zeros((h - 2 * r, w - 2 * r), dtype=np.float32)
+    h, w = image.shape
     for v0, v1, u0, u1 in boxes:
-        part = cv2.copyMakeBorder(src[v0:v1, u0:u1], r, r, r, r, cv2.BORDER_CONSTANT,
+        part = cv2.copyMakeBorder(layer[v0:v1, u0:u1], r, r, r, r, cv2.BORDER_CONSTANT,
                                   value=0.0)
         spread = cv2.sepFilter2D(part, cv2.CV_32F, kernel, kernel,
                                  borderType=cv2.BORDER_CONSTANT)
-        # spread[a, b] is the blur at src (v0 − r + a, u0 − r + b), out's (… − r)
-        a0, b0 = max(0, 2 * r - v0), max(0, 2 * r - u0)
-        a1, b1 = min(spread.shape[0], h - v0), min(spread.shape[1], w - u0)
-        if a0 < a1 and b0 < b1:
-            out[v0 - 2 * r + a0:v0 - 2 * r + a1, u0 - 2 * r + b0:u0 - 2 * r + b1] += \
-                spread[a0:a1, b0:b1]
-    return out
+        at = Roi(roi.u0 + u0 - r, roi.v0 + v0 - r, roi.u0 + u1 + r, roi.v0 + v1 + r)
+        to = Roi(max(at.u0, 0), max(at.v0, 0), min(at.u1, w), min(at.v1, h))
+        if to.u1 <= to.u0 or to.v1 <= to.v0:
+            continue
+        piece = spread[to.v0 - at.v0:to.v1 - at.v0, to.u0 - at.u0:to.u1 - at.u0]
+        if clip is not None:
+            piece = piece * _share_over(clip, to)
+        image[to.v0:to.v1, to.u0:to.u1] += piece
 
 
 def _cut(layer: npt.NDArray[np.float32], roi: Roi, to: Roi) -> npt.NDArray[np.float32]:

@@ -63,10 +63,13 @@ def test_a_wide_layer_is_blurred_by_the_gaussian(sigma_px: float, tol: float) ->
 
 
 @pytest.mark.parametrize("sigma_px", [0.8, 2.7, 7.9])
-def test_a_sparse_layer_is_blurred_box_by_box_as_whole(sigma_px: float) -> None:
+@pytest.mark.parametrize("clipped", [False, True])
+def test_a_sparse_layer_is_blurred_box_by_box_as_whole(sigma_px: float, clipped: bool
+                                                       ) -> None:
     """A layer whose light lies in a thin arc and a far speck (a bore's blur level: the
     wall seen at one depth along its rim) is blurred in boxes round its light
-    (render._sparse_boxes), each alone: the sum is the whole layer's blur."""
+    (render._sparse_boxes), each alone and kept to an opening's share if it has one: the
+    sum is the whole layer's blur (times the share)."""
     shape = (400, 520)
     roi = Roi(-30, -20, 490, 380)
     layer = np.zeros(roi.shape, dtype=np.float32)
@@ -76,14 +79,19 @@ def test_a_sparse_layer_is_blurred_box_by_box_as_whole(sigma_px: float) -> None:
     layer[30:32, 480:483] = -0.2  # a speck in the far corner (light below the backlight)
     image = np.full(shape, BACKLIGHT, dtype=np.float32)
     r = blur_radius_px(sigma_px)
-    src = render._cut(layer, roi, Roi(-r, -r, shape[1] + r, shape[0] + r))
-    boxes = render._sparse_boxes(src, r)
+    boxes = render._sparse_boxes(layer, r)
     assert boxes is not None and len(boxes) >= 2  # the speck apart from the arc
-    assert sum((v1 - v0) * (u1 - u0) for v0, v1, u0, u1 in boxes) < src.size / 2
-    out = render._add_blurred(image, shape, BACKLIGHT, layer, roi, sigma_px)
+    assert sum((v1 - v0) * (u1 - u0) for v0, v1, u0, u1 in boxes) < layer.size / 2
+    share_roi = Roi(100, 50, 600, 300)  # an opening's share, zero beyond its ROI
+    share = np.random.default_rng(4).uniform(0.0, 1.0, share_roi.shape).astype(np.float32)
+    clip = (share_roi, share) if clipped else None
+    out = render._add_blurred(image, shape, BACKLIGHT, layer, roi, sigma_px, clip)
+    src = render._cut(layer, roi, Roi(-r, -r, shape[1] + r, shape[0] + r))
     assert out is not None
     k = gaussian_kernel(sigma_px)
     whole = cv2.sepFilter2D(src, cv2.CV_32F, k, k, borderType=cv2.BORDER_CONSTANT)[r:-r, r:-r]
+    if clipped:
+        whole = whole * render._cut(share, share_roi, Roi(0, 0, shape[1], shape[0]))
     assert float(np.abs(out - (whole + BACKLIGHT)).max()) < 1e-7
 
 
