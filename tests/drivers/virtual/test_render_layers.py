@@ -14,6 +14,8 @@ import pytest
 
 from rotcal.drivers.virtual import VirtualMachine, bodies, holes, load_scene, render
 from rotcal.drivers.virtual.bodies import Patch
+from rotcal.drivers.virtual.coverage import bounding_roi, coverage
+from rotcal.drivers.virtual.optics import View
 from rotcal.machine import Window
 from tests.drivers.virtual.scenes import PAPER_ORIGIN, machine, scene_text
 
@@ -136,3 +138,38 @@ def test_the_windows_of_a_pose_share_the_blade_s_traced_fields(
         part = vm.camera._radiance(Window(u0, v0, width, height, (rows, columns)))
         assert made[0] == traced
         assert np.abs(part - full[v0:v0 + height, u0:u0 + width]).max() <= 2e-6
+
+
+def test_a_drilled_tube_s_levels_add_up_to_its_surface_less_the_mouths() -> None:
+    """The drilled tube's levels weight one kept (L − B) · coverage of the visible side
+    less the mouths (Cylinder.patches with cut-outs): laid together, the levels are that
+    surface exactly, with no seam where a level's strip cuts a pixel (each level's own
+    coverage left the pixels on its strips' edges up to 7e-4 of full well short here),
+    and nothing inside the mouths."""
+    vm = VirtualMachine(load_scene(SCENES / "measure_holes.toml"), decimation=4)
+    vm.table.rotate_to(H3_TABLE_DEG)
+    vm.axes.move_to({**H3_POSE, "X": H3_POSE["X"] - 0.3})
+    rows, columns = vm.camera.shape
+    optics = vm.camera._optics
+    x, y, z = vm.axes._true_position_mm()
+    view = View((float(x), float(y), float(z)), optics.true_pixel_mm, optics.roll_rad,
+                columns, rows, (0, 0), (rows, columns))
+    light = vm.camera._lighting
+    blade = next(b for b in vm.camera._world.bodies(vm.table._true_angle_deg())
+                 if isinstance(b, holes.Drilled))
+    visible = bodies.within_reach(blade.silhouette(view), view, optics.blur)
+    box = bounding_roi(visible)  # every patch lies inside: the levels laid there
+    laid = np.zeros(box.shape)
+    patches = blade.patches(view, optics.blur, light, visible)
+    side = [p for p in patches if p.aperture is None]  # the tube's, not the bores'
+    mouths = side[0].cutouts
+    for p in side:
+        roi = bounding_roi(p.polygon)
+        laid += render._cut(render._layer(p, [p.polygon], roi, light.backlight, False), roi,
+                            box)
+    cov = coverage(visible, box).astype(np.float64)
+    for m in mouths:
+        cov -= coverage(m, box)
+    shade = side[0].shade(box)
+    surface = (shade - light.backlight) * np.maximum(cov, 0.0)
+    assert mouths and float(np.abs(laid - surface).max()) < 1e-6
