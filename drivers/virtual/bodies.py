@@ -13,6 +13,7 @@ import math
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, Protocol
 
 import cv2
@@ -459,6 +460,13 @@ class Cylinder:
         pts = np.vstack([self.base + ring, self.base + self.height_mm * self.axis + ring])
         return pg.hull(view.to_px(pts[:, 1], pts[:, 2]))
 
+    @cached_property
+    def _texture_frame(self) -> tuple[list[float], list[float]]:
+        """The reference (azimuth 0) and axis × reference (90°), as floats: once, not at
+        each of a surface's blocks of rays (np.cross's own cost is 16 µs)."""
+        return ([float(q) for q in self.reference],
+                [float(q) for q in np.cross(self.axis, self.reference)])
+
     def _hits(self, wy: Vec, wz: Vec, wx: float
               ) -> tuple[Vec, npt.NDArray[np.bool_], Vec, Vec, Vec]:
         """(t, on the cap, cos toward −X, s1 = r·azimuth, s2 = axial height) of the first
@@ -487,8 +495,7 @@ class Cylinder:
         axial = px * a[0] + py * a[1] + pz * a[2]
         rx, ry, rz = px - axial * a[0], py - axial * a[1], pz - axial * a[2]
         facing = np.where(cap, abs(a[0]), -rx / r)
-        ref = [float(q) for q in self.reference]
-        side = [float(q) for q in np.cross(self.axis, self.reference)]
+        ref, side = self._texture_frame
         phi = np.arctan2(rx * side[0] + ry * side[1] + rz * side[2],
                          rx * ref[0] + ry * ref[1] + rz * ref[2])
         return t, cap, facing, r * phi, axial
