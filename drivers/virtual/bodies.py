@@ -126,7 +126,9 @@ class Patch:
     # (a bore's wall and bottom, behind its mouth): the return cone through a pixel meets
     # the surface around the opening where it crosses it there, so the patch's blurred
     # light is kept to the share of each pixel's cone that passes the opening (the
-    # opening's coverage blurred by its own defocus). None: seen in the open.
+    # opening's coverage blurred by its own defocus). The patch lies within the opening,
+    # which bounds it where its coverage counts (when something hides it), so its polygon
+    # may be a box round its pixels. None: seen in the open.
     aperture: tuple[pg.Polygon, float] | None = None
 
 

@@ -282,14 +282,21 @@ class _BoreView:
             return slice(int(np.searchsorted(seen, lo, "left")),
                          int(np.searchsorted(seen, hi, "right")))
 
+        low, high = poly.min(axis=0), poly.max(axis=0)
+
         def support(lo: float, hi: float) -> list[pg.Polygon]:
-            """The mouth within the box of the pixels whose defocus lies in lo..hi."""
+            """The box of the pixels whose defocus lies in lo..hi, a pixel wider, within
+            the mouth's: the mouth (the patches' aperture) bounds it where it counts
+            (render.py), a 4-vertex polygon clipped at no cost."""
             at = within(lo, hi)
             if at.start >= at.stop:
                 return []
             r, c = rows[at], cols[at]
-            return [pg.clip_rect(poly, box.u0 + c.min() - 1.0, box.v0 + r.min() - 1.0,
-                                 box.u0 + c.max() + 1.0, box.v0 + r.max() + 1.0)]
+            u0 = max(box.u0 + float(c.min()) - 1.0, float(low[0]))
+            v0 = max(box.v0 + float(r.min()) - 1.0, float(low[1]))
+            u1 = min(box.u0 + float(c.max()) + 1.0, float(high[0]))
+            v1 = min(box.v0 + float(r.max()) + 1.0, float(high[1]))
+            return [np.array([[u0, v0], [u1, v0], [u1, v1], [u0, v1]])]
 
         def hat(xp: list[float], fp: Vec) -> Shader:
             """np.interp of the defocus at the pixels within the hat, 0 elsewhere: where

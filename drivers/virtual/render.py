@@ -126,6 +126,10 @@ def render(bodies: list[Body], view: View, blur: Blur, lighting: Lighting,
             if pg.is_empty(poly):
                 continue
             pieces = [p for p in pg.subtract_all(poly, hiding) if not pg.is_empty(p)]
+            if hiding and patch.aperture is not None:  # their coverage counts: the
+                # opening bounds a patch seen through it (its polygon may be a box)
+                pieces = [q for q in (pg.intersect(p, patch.aperture[0]) for p in pieces)
+                          if not pg.is_empty(q)]
             if not pieces:
                 continue
             roi = _union_roi([bounding_roi(p) for p in pieces])

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from rotcal.drivers.virtual import VirtualMachine, bodies, holes, load_scene, render
+from rotcal.drivers.virtual import VirtualMachine, bodies, holes, load_scene, polygons, render
 from rotcal.drivers.virtual.bodies import Patch
 from rotcal.drivers.virtual.coverage import bounding_roi, coverage
 from rotcal.drivers.virtual.optics import View
@@ -173,3 +173,32 @@ def test_a_drilled_tube_s_levels_add_up_to_its_surface_less_the_mouths() -> None
     shade = side[0].shade(box)
     surface = (shade - light.backlight) * np.maximum(cov, 0.0)
     assert mouths and float(np.abs(laid - surface).max()) < 1e-6
+
+
+def test_a_bore_level_s_box_bounded_by_its_mouth_is_its_kept_layer() -> None:
+    """A bore's blur level is a box round its pixels (holes._BoreView: a 4-vertex polygon,
+    clipped at no cost), seen through its mouth (`Patch.aperture`). When something hides
+    it, the renderer bounds the box's pieces by the mouth and rasterises them: the layer
+    is then the one the kept coverage · (L − B) gives, within float32 rounding."""
+    vm = VirtualMachine(load_scene(SCENES / "measure_holes.toml"), decimation=4)
+    vm.table.rotate_to(H3_TABLE_DEG)
+    vm.axes.move_to(H3_POSE)
+    rows, columns = vm.camera.shape
+    optics = vm.camera._optics
+    x, y, z = vm.axes._true_position_mm()
+    view = View((float(x), float(y), float(z)), optics.true_pixel_mm, optics.roll_rad,
+                columns, rows, (0, 0), (rows, columns))
+    light = vm.camera._lighting
+    blade = next(b for b in vm.camera._world.bodies(vm.table._true_angle_deg())
+                 if isinstance(b, holes.Drilled))
+    visible = bodies.within_reach(blade.silhouette(view), view, optics.blur)
+    levels = [p for p in blade.patches(view, optics.blur, light, visible)
+              if p.aperture is not None]
+    assert len(levels) >= 5 and all(len(p.polygon) == 4 for p in levels)
+    for p in levels:
+        assert p.aperture is not None
+        roi = bounding_roi(p.polygon)
+        kept = render._layer(p, [p.polygon], roi, light.backlight, False)
+        bounded = [polygons.intersect(p.polygon, p.aperture[0])]
+        drawn = render._layer(p, bounded, roi, light.backlight, True)
+        assert float(np.abs(kept - drawn).max()) < 1e-6
