@@ -138,7 +138,7 @@ def render(bodies: list[Body], view: View, blur: Blur, lighting: Lighting,
             else:
                 layer = _kept_layer(layers, patch, hiding, roi, lighting.backlight)
             clip = None if patch.aperture is None else _aperture(apertures, patch.aperture,
-                                                                  view, blur)
+                                                                  view, blur, fields)
             image = _add_blurred(image, (h, w), lighting.backlight, layer, roi, sigma_px,
                                  clip)
     return np.full((h, w), lighting.backlight, dtype=np.float32) if image is None else image
@@ -184,11 +184,12 @@ _Aperture = tuple[Roi, npt.NDArray[np.float32]]
 
 
 def _aperture(made: dict[Hashable, _Aperture], aperture: tuple[pg.Polygon, float],
-              view: View, blur: Blur) -> _Aperture:
+              view: View, blur: Blur, fields: FieldCache | None = None) -> _Aperture:
     """The share of each pixel's return cone that passes an opening (`Patch.aperture`):
     its coverage blurred by its own defocus, over its box widened by that blur's reach
     (zero beyond) within the image (a window shows a part of a mouth: a strip through a
-    Ø1.2 mm one, half its box); made once per opening in `made`."""
+    Ø1.2 mm one, half its box); made once per opening in `made`, its coverage kept in
+    `fields` (a focus scan changes only its blur)."""
     poly, x_mm = aperture
     key = (poly.tobytes(), x_mm)
     if key not in made:
@@ -201,8 +202,23 @@ def _aperture(made: dict[Hashable, _Aperture], aperture: tuple[pg.Polygon, float
             made[key] = (Roi(0, 0, 0, 0), np.zeros((0, 0), dtype=np.float32))  # none
         else:  # the coverage within the blur's reach of the ROI: all that reaches it
             reach = Roi(roi.u0 - r, roi.v0 - r, roi.u1 + r, roi.v1 + r)
-            made[key] = (roi, _blurred(coverage(poly, reach), sigma_px)[r:-r, r:-r])
+            made[key] = (roi, _blurred(_opening(poly, reach, view, blur, fields),
+                                       sigma_px)[r:-r, r:-r])
     return made[key]
+
+
+def _opening(poly: pg.Polygon, reach: Roi, view: View, blur: Blur,
+             fields: FieldCache | None) -> npt.NDArray[np.float32]:
+    """An opening's coverage over `reach`, cut from its coverage over its box within the
+    widest blur's reach of the image, kept in `fields` (None: made over `reach`)."""
+    if fields is None:
+        return coverage(poly, reach)
+    r = blur_radius_px(blur.max_sigma_mm / view.pixel_mm) + 1
+    box = bounding_roi(poly)
+    over = Roi(max(box.u0, -r), max(box.v0, -r), min(box.u1, view.width_px + r),
+               min(box.v1, view.height_px + r))
+    held, = fields.field(("opening", poly.tobytes(), over), lambda: (coverage(poly, over),))
+    return _cut(held, over, reach)
 
 
 def _share_over(clip: _Aperture, window: Roi) -> npt.NDArray[np.float32]:
