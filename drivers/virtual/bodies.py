@@ -657,10 +657,14 @@ class Cylinder:
             """(L − B) · the coverage of the visible surface less the cut-outs, over the
             box (alone in a tuple, a field's form)."""
             cov = coverage(visible, box)
-            for cut in cutouts:
+            for cut in cutouts:  # each over its own box, not the tube's (5 million pixels)
                 inner = pg.intersect(cut, visible)
                 if not pg.is_empty(inner):
-                    cov -= coverage(inner, box)
+                    own = bounding_roi(inner)
+                    at = Roi(max(own.u0, box.u0), max(own.v0, box.v0), min(own.u1, box.u1),
+                             min(own.v1, box.v1))
+                    cov[at.v0 - box.v0:at.v1 - box.v0, at.u0 - box.u0:at.u1 - box.u0] -= \
+                        coverage(inner, at)
             np.maximum(cov, np.float32(0.0), out=cov)
             out = surface(box)[0] - np.float32(lighting.backlight)
             out *= cov
