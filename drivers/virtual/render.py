@@ -15,6 +15,11 @@ A patch's layer, coverage · (L − B), does not change as the focal point moves
 of sight when the patch says so (`Patch.key`: a face within one blur step of square to the
 camera): a `LayerCache` keeps such layers, so a focus scan rasterises and shades a face once
 and only blurs it at each capture.
+
+A window of the sensor is rendered alone, but its bodies are asked for their patches in
+the whole sensor's view and the patches moved onto the window (`_sensor_view`), so that
+what the bodies keep (`FieldCache`) serves every window of a pose. A sparse layer (a
+bore's blur level: a crescent along its rim) is blurred in boxes round its light.
 """
 
 from __future__ import annotations
