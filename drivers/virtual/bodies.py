@@ -13,6 +13,7 @@ import math
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, Protocol
 
 import cv2
@@ -20,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rotcal.drivers.virtual import polygons as pg
-from rotcal.drivers.virtual.coverage import Roi, bounding_roi
+from rotcal.drivers.virtual.coverage import Roi, bounding_roi, coverage
 from rotcal.drivers.virtual.optics import Blur, View, blur_radius_px
 from rotcal.drivers.virtual.texture import TEXEL_MM, TILE_TEXELS, sample_plane
 
@@ -116,15 +117,18 @@ class Patch:
     # moves along the line of sight: the renderer may keep the patch's layer from one
     # capture to the next (render.LayerCache). None: made afresh each time.
     key: Hashable | None = None
-    # coverage · (L − B) over an ROI inside the polygon's box, when the body keeps it for
-    # every level alike (a bore's mouth): the renderer then only weights it, unless
-    # something hides the patch. None: the renderer makes it from the polygon.
+    # coverage · (L − B) over an ROI inside the polygon's box, read-only, when the body
+    # keeps it for every level alike (a bore's mouth, a drilled tube): the renderer then
+    # only weights it, unless something hides the patch. None: the renderer makes it from
+    # the polygon.
     unweighted: Shader | None = None
     # the opening the patch is seen through, and its depth x (mm), when it lies behind one
     # (a bore's wall and bottom, behind its mouth): the return cone through a pixel meets
     # the surface around the opening where it crosses it there, so the patch's blurred
     # light is kept to the share of each pixel's cone that passes the opening (the
-    # opening's coverage blurred by its own defocus). None: seen in the open.
+    # opening's coverage blurred by its own defocus). The patch lies within the opening,
+    # which bounds it where its coverage counts (when something hides it), so its polygon
+    # may be a box round its pixels. None: seen in the open.
     aperture: tuple[pg.Polygon, float] | None = None
 
 
@@ -206,6 +210,40 @@ def interpolated(defocus: Callable[[Roi], Vec], share: Shader | None = None) -> 
         def weight(roi: Roi) -> Image:
             d = np.broadcast_to(defocus(roi), roi.shape)
             w = np.interp(d.ravel(), xp, fp).astype(np.float32).reshape(roi.shape)
+            if share is not None:
+                w *= share(roi)
+            return w
+        return weight
+    return hat
+
+
+def traced(depth: Callable[[Roi], Image], focus: float, share: Shader | None = None) -> Hat:
+    """The hat at the defocus `depth(roi) − focus` of a traced surface (float32 depths, mm),
+    times `share(roi)` if given: `interpolated`, in the field's own float32, three times
+    faster than np.interp (which works in float64) over a blade's million pixels.
+
+    A level's hat is 1 at it and 0 at its neighbours (an end level's held beyond it), so it
+    is the least of its pieces' lines, each zero at one knot, clipped to 0…1. The knot is
+    taken off in two float32 parts, its nearest float32 and the rest: near the knot the
+    first difference is exact, so the defocus keeps float64's precision where the hat is
+    steep, and the weights are np.interp's to float32 rounding."""
+    def hat(xp: list[float], fp: Vec) -> Shader:
+        lines = []
+        for x0, x1, f0, f1 in zip(xp[:-1], xp[1:], fp[:-1], fp[1:], strict=True):
+            zero = (x1 if f0 else x0) + focus
+            head = np.float32(zero)
+            lines.append((head, np.float32(zero - float(head)), np.float32((f1 - f0) / (x1 - x0))))
+
+        def weight(roi: Roi) -> Image:
+            d = depth(roi)
+            w: Image | None = None
+            for head, rest, slope in lines:
+                line = d - head  # a new array
+                line -= rest
+                line *= slope
+                w = line if w is None else np.minimum(w, line, out=w)
+            assert w is not None  # a hat has two knots at least
+            np.clip(w, np.float32(0.0), np.float32(1.0), out=w)
             if share is not None:
                 w *= share(roi)
             return w
@@ -324,7 +362,11 @@ class ConvexPolyhedron:
                 np.array([f.normal for f in self.faces]).tobytes())
 
     def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon,
-                fields: FieldCache | None = None) -> list[Patch]:
+                fields: FieldCache | None = None, cutouts: tuple[pg.Polygon, ...] = ()
+                ) -> list[Patch]:
+        """Each face turned to the camera, in strips by its depth; `cutouts` are the
+        drilled body's to set on the patches (`Patch.cutouts`; a face's layer is kept
+        with them, render.LayerCache)."""
         plane = view.plane_affine()  # (y, z) = plane · (u, v, 1)
         focus_x = view.focus_mm[0]
         out: list[Patch] = []
@@ -420,6 +462,13 @@ class Cylinder:
         pts = np.vstack([self.base + ring, self.base + self.height_mm * self.axis + ring])
         return pg.hull(view.to_px(pts[:, 1], pts[:, 2]))
 
+    @cached_property
+    def _texture_frame(self) -> tuple[list[float], list[float]]:
+        """The reference (azimuth 0) and axis × reference (90°), as floats: once, not at
+        each of a surface's blocks of rays (np.cross's own cost is 16 µs)."""
+        return ([float(q) for q in self.reference],
+                [float(q) for q in np.cross(self.axis, self.reference)])
+
     def _hits(self, wy: Vec, wz: Vec, wx: float
               ) -> tuple[Vec, npt.NDArray[np.bool_], Vec, Vec, Vec]:
         """(t, on the cap, cos toward −X, s1 = r·azimuth, s2 = axial height) of the first
@@ -448,8 +497,7 @@ class Cylinder:
         axial = px * a[0] + py * a[1] + pz * a[2]
         rx, ry, rz = px - axial * a[0], py - axial * a[1], pz - axial * a[2]
         facing = np.where(cap, abs(a[0]), -rx / r)
-        ref = [float(q) for q in self.reference]
-        side = [float(q) for q in np.cross(self.axis, self.reference)]
+        ref, side = self._texture_frame
         phi = np.arctan2(rx * side[0] + ry * side[1] + rz * side[2],
                          rx * ref[0] + ry * ref[1] + rz * ref[2])
         return t, cap, facing, r * phi, axial
@@ -528,7 +576,8 @@ class Cylinder:
                 self.height_mm, self.cavity_radius_mm)
 
     def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon,
-                fields: FieldCache | None = None) -> list[Patch]:
+                fields: FieldCache | None = None, cutouts: tuple[pg.Polygon, ...] = ()
+                ) -> list[Patch]:
         """The side, cut into strips along the projected axis by the depth of its front,
         and the cap that faces the camera (if the axis tilts), cut by its plane's depth.
 
@@ -537,6 +586,14 @@ class Cylinder:
         the rim's depth changing along the visible length. The surface's shade and depth
         are traced once over the visible box and kept in `fields` (a cache of this view's
         only when None): a focus scan only moves their defocus.
+
+        With `cutouts` (a drilled tube's mouths, convex, on the patches as
+        `Patch.cutouts`), the coverage of the visible surface less them, times (L − B), is
+        kept over the box too (`Patch.unweighted`, what every level weights): cutting
+        rims of 1000 vertices and more out of each level's coverage at each capture was a
+        tenth of a focus scan's CPU on measure_holes' blade, and the levels' weights then
+        add up to 1 on every pixel along their strips' edges too (a level's strip cut
+        there a pixel's share a hat's small weight wants: up to 5e-4 short before).
         """
         if pg.is_empty(visible):
             return []
@@ -593,15 +650,37 @@ class Cylinder:
         def shade(roi: Roi) -> Image:
             return surface(roi)[0].copy()
 
-        def defocus(roi: Roi) -> Vec:
-            out: Vec = surface(roi)[1].astype(np.float64)
-            out -= wx
-            return out
+        def depth(roi: Roi) -> Image:
+            return surface(roi)[1]  # x of the surface from the base's
 
+        def bare() -> tuple[Image]:
+            """(L − B) · the coverage of the visible surface less the cut-outs, over the
+            box (alone in a tuple, a field's form)."""
+            cov = coverage(visible, box)
+            for cut in cutouts:  # each over its own box, not the tube's (5 million pixels)
+                inner = pg.intersect(cut, visible)
+                if not pg.is_empty(inner):
+                    own = bounding_roi(inner)
+                    at = Roi(max(own.u0, box.u0), max(own.v0, box.v0), min(own.u1, box.u1),
+                             min(own.v1, box.v1))
+                    cov[at.v0 - box.v0:at.v1 - box.v0, at.u0 - box.u0:at.u1 - box.u0] -= \
+                        coverage(inner, at)
+            np.maximum(cov, np.float32(0.0), out=cov)
+            out = surface(box)[0] - np.float32(lighting.backlight)
+            out *= cov
+            return (out,)
+
+        def kept_bare(roi: Roi) -> Image:
+            """`bare` over an ROI inside the box (every patch's is), read-only."""
+            held, = fields.field((*key, "unweighted", visible.tobytes(),
+                                  tuple(c.tobytes() for c in cutouts)), bare)
+            return held[roi.v0 - box.v0:roi.v1 - box.v0, roi.u0 - box.u0:roi.u1 - box.u0]
+
+        unweighted = kept_bare if cutouts else None
         cap_band = self._cap_band(visible, along, view.pixel_mm)
         if cap_band is None:
-            return blended_patches(visible, levels, focus_x, shade, interpolated(defocus),
-                                   support)
+            return blended_patches(visible, levels, focus_x, shade, traced(depth, wx),
+                                   support, unweighted=unweighted)
         band, cap_grad = cap_band
         # the cap's plane: x = cap_grad · (u, v, 1) + focus x
         cap_grad = cap_grad @ np.vstack([plane, [0.0, 0.0, 1.0]]) - np.array(
@@ -616,10 +695,12 @@ class Cylinder:
             return surface(roi)[2].copy()
 
         return (blended_patches(visible, levels, focus_x, shade,
-                                interpolated(defocus, on_side), support, on_side)
+                                traced(depth, wx, on_side), support, on_side,
+                                unweighted=unweighted)
                 + blended_patches(band, cap_levels, focus_x, shade,
-                                  interpolated(defocus, on_cap),
-                                  lambda lo, hi: [_strip(band, cap_grad, lo, hi)], on_cap))
+                                  traced(depth, wx, on_cap),
+                                  lambda lo, hi: [_strip(band, cap_grad, lo, hi)], on_cap,
+                                  unweighted=unweighted))
 
     def _cap_band(self, sil: pg.Polygon, along: Vec, pixel_mm: float
                   ) -> tuple[pg.Polygon, Vec] | None:

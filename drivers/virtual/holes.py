@@ -107,6 +107,12 @@ class Solid(Body, Protocol):
     @property
     def shape_key(self) -> Hashable: ...
 
+    def patches(self, view: View, blur: Blur, lighting: Lighting, visible: pg.Polygon,
+                fields: FieldCache | None = None, cutouts: tuple[pg.Polygon, ...] = ()
+                ) -> list[Patch]:
+        """Body.patches, knowing the mouths that the drilled body cuts out of them."""
+        ...
+
 
 def bore_problem(solid: Solid, bore: Bore, table_up: Vec) -> tuple[str, str] | None:
     """What is wrong with drilling `bore` into `solid`, as (key, message), or None.
@@ -194,10 +200,10 @@ class Drilled:
         fields = FieldCache() if fields is None else fields
         mouths = [m for b in self.bores for m in self._mouths(b, view, fields)
                   if not pg.is_empty(pg.intersect(m.polygon, visible))]
-        out = self.solid.patches(view, blur, lighting, visible, fields)
+        cuts = tuple(m.polygon for m in mouths)
+        out = self.solid.patches(view, blur, lighting, visible, fields, cuts)
         if not mouths:
             return out
-        cuts = tuple(m.polygon for m in mouths)
         out = [replace(p, cutouts=p.cutouts + cuts) for p in out]
         for m in mouths:
             out += _BoreView(self.solid, m, self.albedo, view, lighting, fields).patches(blur)
@@ -276,14 +282,21 @@ class _BoreView:
             return slice(int(np.searchsorted(seen, lo, "left")),
                          int(np.searchsorted(seen, hi, "right")))
 
+        low, high = poly.min(axis=0), poly.max(axis=0)
+
         def support(lo: float, hi: float) -> list[pg.Polygon]:
-            """The mouth within the box of the pixels whose defocus lies in lo..hi."""
+            """The box of the pixels whose defocus lies in lo..hi, a pixel wider, within
+            the mouth's: the mouth (the patches' aperture) bounds it where it counts
+            (render.py), a 4-vertex polygon clipped at no cost."""
             at = within(lo, hi)
             if at.start >= at.stop:
                 return []
             r, c = rows[at], cols[at]
-            return [pg.clip_rect(poly, box.u0 + c.min() - 1.0, box.v0 + r.min() - 1.0,
-                                 box.u0 + c.max() + 1.0, box.v0 + r.max() + 1.0)]
+            u0 = max(box.u0 + float(c.min()) - 1.0, float(low[0]))
+            v0 = max(box.v0 + float(r.min()) - 1.0, float(low[1]))
+            u1 = min(box.u0 + float(c.max()) + 1.0, float(high[0]))
+            v1 = min(box.v0 + float(r.max()) + 1.0, float(high[1]))
+            return [np.array([[u0, v0], [u1, v0], [u1, v1], [u0, v1]])]
 
         def hat(xp: list[float], fp: Vec) -> Shader:
             """np.interp of the defocus at the pixels within the hat, 0 elsewhere: where
@@ -302,7 +315,7 @@ class _BoreView:
         rim_x = float(b.axis_point(m.axial_mm)[0])
         return blended_patches(poly, levels, self._view.focus_mm[0],
                                lambda roi: self._cut(shade, roi).copy(), hat, support,
-                               unweighted=lambda roi: self._cut(unweighted, roi).copy(),
+                               unweighted=lambda roi: self._cut(unweighted, roi),
                                aperture=(poly, rim_x))
 
     def _cut(self, a: Image, roi: Roi) -> Image:
