@@ -13,9 +13,11 @@ leave a margin over these: 6 µm, 4 µm and 1°.
 
 from __future__ import annotations
 
+import math
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from rotcal.drivers.virtual import VirtualMachine, load_scene
@@ -61,3 +63,47 @@ def test_holes_land_in_the_table_frame_where_they_truly_are(tmp_path: Path) -> N
         assert fields["axis_angle"]["value"] == pytest.approx(
             fields["nominal_angle"]["value"], abs=ANGLE_DEG)  # deg
         assert fields["u_x_um"]["unit"] == "µm" and fields["u_x_um"]["value"] > 0
+
+
+TILT_DEG, TILT_AZIMUTH_DEG = 0.05, 30.0
+ONE_HOLE = """\
+procedure blade_holes()
+    return [{name: "H8", diameter: 0.7 mm, entry: (-0.2679 mm, -3.2189 mm, 27.0000 mm), \\
+        direction: (0.7071, 0.7071, 0.0)}]
+end
+"""
+
+
+def test_on_a_tilted_axis_a_hole_lands_in_the_tables_own_axes(tmp_path: Path) -> None:
+    """The default scene on an axis tilted 0.05°, its direction stored (as the multi-angle
+    calibration would store it; here the scene's own axis): H8, 27 mm up the tube, lands
+    within POSITION_UM of the truth in the table's own axes (z along the axis). In the
+    machine's axes, as to_table leaves a point, it would be 27 mm × 0.05° = 23.6 µm off."""
+    t, a = math.radians(TILT_DEG), math.radians(TILT_AZIMUTH_DEG)
+    direction = (math.sin(t) * math.cos(a), math.sin(t) * math.sin(a), math.cos(t))
+    text = (SCENES / "measure_holes.toml").read_text("utf-8")
+    assert text.count("direction = [0.0, 0.0, 1.0]") == 1
+    scene = tmp_path / "tilted.toml"
+    scene.write_text(text.replace("direction = [0.0, 0.0, 1.0]",
+                                  f"direction = {list(direction)}"), encoding="utf-8")
+    truth = reveal_truth(VirtualMachine(load_scene(scene), decimation=2))
+    origin = ", ".join(f"{float(v)!r} mm" for v in truth.world.axis.origin_mm)
+    store = tmp_path / "cal.sqlite"
+    saver = tmp_path / "tilted_axis.mprog"
+    saver.write_text(f'program "tilted_axis"\nsave calibration origin ({origin}), direction '
+                     f"({', '.join(repr(v) for v in direction)})\n", encoding="utf-8")
+    assert run_program(saver, scene, tmp_path / "save", store).exit_code == 0
+    program = tmp_path / "measure_holes.mprog"
+    shutil.copy(PROGRAMS / "measure_holes.mprog", program)
+    (tmp_path / "parts").mkdir()
+    (tmp_path / "parts" / "blade_holes.mprog").write_text(ONE_HOLE, encoding="utf-8")
+    run = run_program(program, scene, tmp_path / "holes", store, ['axis_from="tilted_axis"'],
+                      decimation=2)
+    assert run.exit_code == 0, run.result.get("error") or run.result["checks"]
+    (hole,) = run.result["values"]["holes"]["value"]
+    measured = np.array(hole["value"]["position"]["value"])
+    true = next(b for b in truth.holes_in_table_frame() if b.name == "H8").entry_mm
+    errors_um = (measured - true) * UM_PER_MM
+    assert np.max(np.abs(errors_um)) <= POSITION_UM, errors_um
+    in_machine_axes_um = (truth.world.axis.table_basis() @ measured - true) * UM_PER_MM
+    assert np.linalg.norm(in_machine_axes_um) > 20.0, in_machine_axes_um
