@@ -52,7 +52,7 @@ from rotcal.drivers.virtual.bodies import Material
 from rotcal.drivers.virtual.holes import Bore, Solid
 from rotcal.drivers.virtual.machine import Truth, VirtualMachine, reveal_truth
 from rotcal.drivers.virtual.scene import CameraSpec
-from rotcal.drivers.virtual.world import TABLE_FRAME
+from rotcal.drivers.virtual.world import TABLE_FRAME, TrueAxis
 from rotcal.geometry import machine_to_table, table_to_machine
 from tests.programs.scene_draw import (
     CALIBRATE,
@@ -476,9 +476,11 @@ def calibrate_scene(scene: HoleScene, work: Path, decimation: int) -> Run:
 
 
 def measure_scene(scene: HoleScene, work: Path, decimation: int,
-                  holes: tuple[DrawnHole, ...] | None = None, out: str = "holes") -> Run:
+                  holes: tuple[DrawnHole, ...] | None = None, out: str = "holes",
+                  axis_from: str | None = None) -> Run:
     """The shipped program, copied into `work` beside the drawing of `holes` (default: all
-    the scene's), on the drilled part, in the store calibrate_scene filled."""
+    the scene's), on the drilled part, in the store calibrate_scene filled; in the stored
+    calibration of the program `axis_from` (default: the program's own, calibrate_axis)."""
     program = work / "measure_holes.mprog"
     shutil.copy(MEASURE, program)
     (work / "parts").mkdir(exist_ok=True)
@@ -486,7 +488,8 @@ def measure_scene(scene: HoleScene, work: Path, decimation: int,
         scene.parts_mprog(scene.holes if holes is None else holes), encoding="utf-8")
     scene_file = work / "holes.toml"
     scene_file.write_text(scene.toml(), encoding="utf-8")
-    return run_program(program, scene_file, work / out, work / "cal.sqlite",
+    overrides = [] if axis_from is None else [f'axis_from="{axis_from}"']
+    return run_program(program, scene_file, work / out, work / "cal.sqlite", overrides,
                        decimation=decimation)
 
 
@@ -555,20 +558,23 @@ def hole_errors(scene: HoleScene, calibration: Run, measured: list[dict[str, Any
     """Each measured hole's errors. The axis's part is where a perfect measurement lands:
     the true entry at the run's table angle, as the CMM's scales read it, taken into the
     table frame through the stored calibration (its origin's error, and for a tilted axis
-    the tilt calibrate_axis.mprog does not measure)."""
+    the tilt calibrate_axis.mprog does not measure), in the table's own axes of the stored
+    direction, as measure_holes.mprog takes them (the simulator's convention)."""
     truth = truth_of(scene, decimation)
     true_in_table = {b.name: b for b in truth.world.holes(None)}
     drawn = {h.name: h for h in scene.holes}
     axis = calibration.result["calibration"]
+    basis = TrueAxis(np.zeros(3), np.asarray(axis["direction"], dtype=np.float64)).table_basis()
     out = []
     for hole in measured:
         name, theta = hole["name"], hole["table_angle"]
         true = true_in_table[name]
         at_angle = {b.name: b for b in truth.world.holes(theta)}[name]
-        perfect = machine_to_table(truth.scale_reading_mm(at_angle.entry_mm),
-                                   axis["origin_mm"], axis["direction"], math.radians(theta))
+        perfect = (basis.T @ machine_to_table(truth.scale_reading_mm(at_angle.entry_mm),
+                                              axis["origin_mm"], axis["direction"],
+                                              math.radians(theta))).tolist()
         to_view = math.degrees(math.acos(min(1.0, abs(float(at_angle.direction[0])))))
-        seen = table_to_machine(hole["position"], axis["origin_mm"], axis["direction"],
+        seen = table_to_machine(basis @ hole["position"], axis["origin_mm"], axis["direction"],
                                 math.radians(theta))
         out.append(HoleError(
             name=name, drawn=drawn[name], position_um=_um(hole["position"], true.entry_mm),
