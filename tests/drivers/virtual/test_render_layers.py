@@ -140,24 +140,31 @@ def test_the_windows_of_a_pose_share_the_blade_s_traced_fields(
         assert np.abs(part - full[v0:v0 + height, u0:u0 + width]).max() <= 2e-6
 
 
+def blade_at_h3(defocus_mm: float) -> tuple[VirtualMachine, View, holes.Drilled,
+                                             polygons.Polygon]:
+    """The blade at H3, `defocus_mm` off along X (4×): the machine, the whole sensor's
+    view, the drilled body and its part within the blur's reach."""
+    vm = VirtualMachine(load_scene(SCENES / "measure_holes.toml"), decimation=4)
+    vm.table.rotate_to(H3_TABLE_DEG)
+    vm.axes.move_to({**H3_POSE, "X": H3_POSE["X"] + defocus_mm})
+    rows, columns = vm.camera.shape
+    optics = vm.camera._optics
+    x, y, z = vm.axes._true_position_mm()
+    view = View((float(x), float(y), float(z)), optics.true_pixel_mm, optics.roll_rad,
+                columns, rows, (0, 0), (rows, columns))
+    blade = next(b for b in vm.camera._world.bodies(vm.table._true_angle_deg())
+                 if isinstance(b, holes.Drilled))
+    return vm, view, blade, bodies.within_reach(blade.silhouette(view), view, optics.blur)
+
+
 def test_a_drilled_tube_s_levels_add_up_to_its_surface_less_the_mouths() -> None:
     """The drilled tube's levels weight one kept (L − B) · coverage of the visible side
     less the mouths (Cylinder.patches with cut-outs): laid together, the levels are that
     surface exactly, with no seam where a level's strip cuts a pixel (each level's own
     coverage left the pixels on its strips' edges up to 7e-4 of full well short here),
     and nothing inside the mouths."""
-    vm = VirtualMachine(load_scene(SCENES / "measure_holes.toml"), decimation=4)
-    vm.table.rotate_to(H3_TABLE_DEG)
-    vm.axes.move_to({**H3_POSE, "X": H3_POSE["X"] - 0.3})
-    rows, columns = vm.camera.shape
-    optics = vm.camera._optics
-    x, y, z = vm.axes._true_position_mm()
-    view = View((float(x), float(y), float(z)), optics.true_pixel_mm, optics.roll_rad,
-                columns, rows, (0, 0), (rows, columns))
-    light = vm.camera._lighting
-    blade = next(b for b in vm.camera._world.bodies(vm.table._true_angle_deg())
-                 if isinstance(b, holes.Drilled))
-    visible = bodies.within_reach(blade.silhouette(view), view, optics.blur)
+    vm, view, blade, visible = blade_at_h3(-0.3)
+    optics, light = vm.camera._optics, vm.camera._lighting
     box = bounding_roi(visible)  # every patch lies inside: the levels laid there
     laid = np.zeros(box.shape)
     patches = blade.patches(view, optics.blur, light, visible)
@@ -180,18 +187,8 @@ def test_a_bore_level_s_box_bounded_by_its_mouth_is_its_kept_layer() -> None:
     clipped at no cost), seen through its mouth (`Patch.aperture`). When something hides
     it, the renderer bounds the box's pieces by the mouth and rasterises them: the layer
     is then the one the kept coverage · (L − B) gives, within float32 rounding."""
-    vm = VirtualMachine(load_scene(SCENES / "measure_holes.toml"), decimation=4)
-    vm.table.rotate_to(H3_TABLE_DEG)
-    vm.axes.move_to(H3_POSE)
-    rows, columns = vm.camera.shape
-    optics = vm.camera._optics
-    x, y, z = vm.axes._true_position_mm()
-    view = View((float(x), float(y), float(z)), optics.true_pixel_mm, optics.roll_rad,
-                columns, rows, (0, 0), (rows, columns))
-    light = vm.camera._lighting
-    blade = next(b for b in vm.camera._world.bodies(vm.table._true_angle_deg())
-                 if isinstance(b, holes.Drilled))
-    visible = bodies.within_reach(blade.silhouette(view), view, optics.blur)
+    vm, view, blade, visible = blade_at_h3(0.0)
+    optics, light = vm.camera._optics, vm.camera._lighting
     levels = [p for p in blade.patches(view, optics.blur, light, visible)
               if p.aperture is not None]
     assert len(levels) >= 5 and all(len(p.polygon) == 4 for p in levels)
