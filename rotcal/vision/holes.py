@@ -4,9 +4,11 @@ How (docs/vision.md, "Holes"):
 1. Start: the given centre, else the largest dark or bright blob clear of the image's
    border after an Otsu threshold of the smoothed image (a bore on a lit face is a dark
    blob, a backlit through-hole a bright one); its area gives the rim's radius roughly.
-2. Rays: `rays` rays from the start, sampled every `SAMPLE_PX` by bilinear interpolation.
-   On each, the rim is the strongest step of the hole's sign (mean of the next `STEP_PX`
-   minus the previous `STEP_PX`), within a band about the expected radius.
+2. Rays: `rays` rays from the start. On each, the rim is the strongest step of the hole's
+   sign (mean of the next `STEP_PX` minus the previous `STEP_PX`), within a band about the
+   expected radius, on profiles sampled every 2·`SAMPLE_PX` by OpenCV's remap (bilinear;
+   OpenCV 4 rounds positions to 1/32 px; one set of profiles for both signs). Step 3's
+   windows are sampled every `SAMPLE_PX` by exact bilinear interpolation.
 3. Locate, on each ray, by the polar area method: with the levels L inside and H outside
    the means over `PLATEAU_PX` just beyond a window r_a..r_b about the step, and
    f = (H − I)/(H − L) (1 in the bore, 0 on the face),
@@ -73,6 +75,7 @@ MIN_AXES_DIFFERENCE_PX = 0.05  # and its axes must differ by this (a circle's di
 # within half of it of the major axis)
 MIN_WIDTH_BLURS, MIN_WIDTH_PX = 5.0, 8.0  # a hole less than 5σ + 8 px across: refused
 NEWTON_STEPS = 8  # for the closest point on an ellipse (points lie within a few px)
+REMAP_LIMIT = 32767  # OpenCV's remap takes images and maps under this many px a side
 
 
 @dataclass(frozen=True)
@@ -360,42 +363,96 @@ class _Rays:
 
     def sample(self, patch: npt.NDArray[np.float32], radii: FloatArray) -> FloatArray:
         """Bilinear samples at `radii` (rays × samples, or samples for all rays); NaN
-        outside the patch."""
+        outside the patch. Exact: what (H1) integrates."""
         from scipy import ndimage  # imported only when a hole is measured: start-up time
 
-        r = radii if radii.ndim == 2 else np.broadcast_to(radii, (self.theta.size, radii.size))
-        u = self.u0 + r * np.cos(self.theta)[:, None]
-        v = self.v0 + r * np.sin(self.theta)[:, None]
+        u, v = self._points(radii)
         values = ndimage.map_coordinates(patch, [v.ravel(), u.ravel()], order=1,
-                                         mode="nearest").reshape(r.shape).astype(np.float64)
+                                         mode="nearest").reshape(u.shape).astype(np.float64)
+        return _outside_nan(values, patch, u, v)
+
+    def glance(self, patch: npt.NDArray[np.float32], radii: FloatArray) -> FloatArray:
+        """As `sample`, by OpenCV's remap on the samples' bounding box, in a tenth of the
+        time: its positions in float32 (and in OpenCV 4 rounded to 1/32 px), good enough to
+        find the step that (H1) then locates exactly. Pixel centres lie at integers for
+        both. Beyond remap's 32767 px, `sample`."""
+        u, v = self._points(radii)
         rows, cols = patch.shape
-        outside = (u < 0) | (u > cols - 1) | (v < 0) | (v > rows - 1)
-        values[outside] = np.nan
-        result: FloatArray = values
-        return result
+        seen = np.isfinite(u) & np.isfinite(v)
+        if not np.any(seen):
+            return np.full(u.shape, np.nan)
+        u0 = max(math.floor(float(np.min(u[seen]))), 0)
+        v0 = max(math.floor(float(np.min(v[seen]))), 0)
+        u1 = min(math.ceil(float(np.max(u[seen]))) + 1, cols)
+        v1 = min(math.ceil(float(np.max(v[seen]))) + 1, rows)
+        if u1 <= u0 or v1 <= v0:  # every sample outside the patch
+            return np.full(u.shape, np.nan)
+        if max(u1 - u0, v1 - v0, *u.shape) >= REMAP_LIMIT:
+            return self.sample(patch, radii)
+        values = cv2.remap(patch[v0:v1, u0:u1], (u - u0).astype(np.float32),
+                           (v - v0).astype(np.float32), cv2.INTER_LINEAR,
+                           borderMode=cv2.BORDER_REPLICATE).astype(np.float64)
+        return _outside_nan(values, patch, u, v)
+
+    def _points(self, radii: FloatArray) -> tuple[FloatArray, FloatArray]:
+        r = radii if radii.ndim == 2 else np.broadcast_to(radii, (self.theta.size, radii.size))
+        return (self.u0 + r * np.cos(self.theta)[:, None],
+                self.v0 + r * np.sin(self.theta)[:, None])
 
 
-def _strongest_step(profiles: FloatArray, sign: float, threshold: float,
-                    step_samples: int) -> tuple[FloatArray, FloatArray]:
-    """Per ray: the sample index of the strongest step of `sign` (mean of the next
-    `step_samples` minus the previous), NaN where none reaches `threshold`; and its size."""
-    m = step_samples
+def _outside_nan(values: FloatArray, patch: npt.NDArray[np.float32], u: FloatArray,
+                 v: FloatArray) -> FloatArray:
+    """`values` with NaN where (u, v) lies outside the patch (pixel centres at integers)."""
+    rows, cols = patch.shape
+    values[~((u >= 0) & (u <= cols - 1) & (v >= 0) & (v <= rows - 1))] = np.nan
+    return values
+
+
+@dataclass(frozen=True)
+class _Search:
+    """Step 2's step detector along every ray of a band, for either sign: `rise` is the mean
+    of the next `STEP_PX` of samples minus the previous, at the step between samples j − 1
+    and j (`j`), `complete` where all of them lie inside the patch and the band. A hole whose
+    polarity is unknown reads both signs from one search."""
+
+    rays: _Rays
+    low: FloatArray  # the band's inner radius, per ray: sample 0
+    j: npt.NDArray[np.intp]
+    rise: FloatArray
+    complete: BoolArray
+
+    def strongest(self, sign: float, threshold: float) -> tuple[FloatArray, FloatArray]:
+        """Per ray: the radius of the strongest step of `sign`, NaN where none reaches
+        `threshold`; and its size."""
+        response = np.where(self.complete, sign * self.rise, -np.inf)
+        rays = self.rays.theta.size
+        if response.shape[1] == 0:
+            return np.full(rays, np.nan), np.zeros(rays)
+        best = np.argmax(response, axis=1)
+        strength = response[np.arange(rays), best]
+        where = np.where(strength >= threshold, self.j[best] - 0.5, np.nan)
+        return self.low + where * 2 * SAMPLE_PX, np.where(np.isfinite(strength), strength, 0.0)
+
+
+def _search(patch: npt.NDArray[np.float32], rays: _Rays, band: tuple[FloatArray, FloatArray]
+            ) -> _Search:
+    """The band's profiles, every 2·SAMPLE_PX from its inner radius (per ray) to its outer,
+    and the step detector along them."""
+    low, high = band
+    length = float(np.max(high - low))
+    count = max(math.ceil(length / (2 * SAMPLE_PX)) + 1, 2)
+    radii = low[:, None] + np.arange(count)[None, :] * 2 * SAMPLE_PX
+    profiles = rays.glance(patch, radii)
+    profiles[radii > high[:, None]] = np.nan
+    m = max(1, round(STEP_PX / (2 * SAMPLE_PX)))  # samples each side of a step
     valid = np.isfinite(profiles)
-    filled = np.where(valid, profiles, 0.0)
     zeros = np.zeros((profiles.shape[0], 1))
-    total = np.concatenate([zeros, np.cumsum(filled, axis=1)], axis=1)
-    count = np.concatenate([zeros, np.cumsum(valid, axis=1)], axis=1)
-    j = np.arange(m, profiles.shape[1] - m + 1)  # the step between samples j − 1 and j
-    after = total[:, j + m] - total[:, j]
-    before = total[:, j] - total[:, j - m]
-    complete = (count[:, j + m] - count[:, j - m]) == 2 * m
-    response = np.where(complete, sign * (after - before) / m, -np.inf)
-    if response.shape[1] == 0:
-        return np.full(profiles.shape[0], np.nan), np.zeros(profiles.shape[0])
-    best = np.argmax(response, axis=1)
-    strength = response[np.arange(response.shape[0]), best]
-    where = np.where(strength >= threshold, j[best] - 0.5, np.nan)
-    return where, np.where(np.isfinite(strength), strength, 0.0)
+    total = np.concatenate([zeros, np.cumsum(np.where(valid, profiles, 0.0), axis=1)], axis=1)
+    inside = np.concatenate([zeros, np.cumsum(valid, axis=1)], axis=1)
+    j = np.arange(m, profiles.shape[1] - m + 1)
+    rise = ((total[:, j + m] - total[:, j]) - (total[:, j] - total[:, j - m])) / m
+    complete = (inside[:, j + m] - inside[:, j - m]) == 2 * m
+    return _Search(rays, low, j, rise, complete)
 
 
 @dataclass(frozen=True)
@@ -556,7 +613,10 @@ class _Start:
 
 def _otsu(smooth: npt.NDArray[np.float32]) -> float:
     low, high = float(smooth.min()), float(smooth.max())
-    scaled = np.rint((smooth - low) / (high - low) * 255).astype(np.uint8)
+    work = np.subtract(smooth, np.float32(low))  # as (smooth − low) / (high − low) · 255,
+    np.divide(work, np.float32(high - low), out=work)  # float32, without the temporaries
+    np.multiply(work, np.float32(255), out=work)
+    scaled = np.rint(work, out=work).astype(np.uint8)
     level, _ = cv2.threshold(scaled, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
     return low + (float(level) + 0.5) / 255 * (high - low)
 
@@ -571,19 +631,11 @@ def _find_start(patch: npt.NDArray[np.float32], start: tuple[float, float] | Non
         raise NoHoleError(
             f"no hole in view: the image's grey levels span {spread:.4g} grey levels, under "
             f"the {threshold:.4g} a rim needs ({scale_words(scale)})")
+    if start is not None:
+        return _start_at(smooth, start, polarity, radius)
     cut = _otsu(smooth)
     rows, cols = patch.shape
     wanted: tuple[HolePolarity, ...] = ("dark", "bright") if polarity is None else (polarity,)
-    if start is not None:
-        iu, iv = round(start[0]), round(start[1])
-        if polarity is None:
-            polarity = "dark" if smooth[iv, iu] < cut else "bright"
-        mask = smooth < cut if polarity == "dark" else smooth >= cut
-        _, labels, blob_stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8))
-        label = labels[iv, iu]
-        if radius is None and label > 0 and not _touches_border(blob_stats[label], rows, cols):
-            radius = math.sqrt(blob_stats[label, cv2.CC_STAT_AREA] / math.pi)
-        return _Start(float(start[0]), float(start[1]), polarity, radius)
     best: tuple[int, float, float, HolePolarity] | None = None
     for kind in wanted:
         mask = smooth < cut if kind == "dark" else smooth >= cut
@@ -603,6 +655,26 @@ def _find_start(patch: npt.NDArray[np.float32], start: tuple[float, float] | Non
     return _Start(u, v, kind, radius if radius is not None else math.sqrt(area / math.pi))
 
 
+def _start_at(smooth: npt.NDArray[np.float32], start: tuple[float, float],
+              polarity: HolePolarity | None, radius: float | None) -> _Start:
+    """Step 1 from a given start: the polarity its pixel shows (unless given) and the
+    radius of the blob it lies in (unless known); the threshold and the blobs only where
+    one of them is needed."""
+    if polarity is not None and radius is not None:
+        return _Start(float(start[0]), float(start[1]), polarity, radius)
+    cut = _otsu(smooth)
+    iu, iv = round(start[0]), round(start[1])
+    if polarity is None:
+        polarity = "dark" if smooth[iv, iu] < cut else "bright"
+    if radius is None:
+        mask = smooth < cut if polarity == "dark" else smooth >= cut
+        _, labels, blob_stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8))
+        label = labels[iv, iu]
+        if label > 0 and not _touches_border(blob_stats[label], *smooth.shape):
+            radius = math.sqrt(blob_stats[label, cv2.CC_STAT_AREA] / math.pi)
+    return _Start(float(start[0]), float(start[1]), polarity, radius)
+
+
 def _touches_border(blob: npt.NDArray[Any], rows: int, cols: int) -> bool:
     left, top = blob[cv2.CC_STAT_LEFT], blob[cv2.CC_STAT_TOP]
     return bool(left == 0 or top == 0 or left + blob[cv2.CC_STAT_WIDTH] == cols
@@ -616,21 +688,14 @@ class _Pass:
     sigma: float
 
 
-def _ray_pass(patch: npt.NDArray[np.float32], rays: _Rays, band: tuple[FloatArray, FloatArray],
-              sign: float, threshold: float, scale: float, whole: bool = True) -> _Pass:
-    """Steps 2 and 3 from one origin: the strongest step within `band` (per ray: inner and
-    outer radius), then (H1) twice (the second window from the first's blur). `whole`:
-    NoHoleError unless the step shows on MIN_RIM_SHARE of the rays (else any share)."""
-    low, high = band
-    length = float(np.max(high - low))
-    count = max(math.ceil(length / (2 * SAMPLE_PX)) + 1, 2)
-    steps = np.arange(count) * 2 * SAMPLE_PX
-    radii = low[:, None] + steps[None, :]
-    profiles = rays.sample(patch, radii)
-    profiles[radii > high[:, None]] = np.nan
-    where, strength = _strongest_step(profiles, sign, threshold,
-                                      max(1, round(STEP_PX / (2 * SAMPLE_PX))))
-    missing = int(np.sum(~np.isfinite(where)))
+def _ray_pass(patch: npt.NDArray[np.float32], search: _Search, sign: float, threshold: float,
+              scale: float, whole: bool = True) -> _Pass:
+    """Steps 2 and 3 from one origin: the strongest step of `sign` along the `search`'s
+    rays, then (H1) twice (the second window from the first's blur). `whole`: NoHoleError
+    unless the step shows on MIN_RIM_SHARE of the rays (else any share)."""
+    rays = search.rays
+    centre_r, strength = search.strongest(sign, threshold)
+    missing = int(np.sum(~np.isfinite(centre_r)))
     if whole and missing > (1 - MIN_RIM_SHARE) * rays.theta.size:
         finite = strength[strength > 0]
         typical = float(np.median(finite)) if finite.size else 0.0
@@ -638,7 +703,6 @@ def _ray_pass(patch: npt.NDArray[np.float32], rays: _Rays, band: tuple[FloatArra
             f"no rim found on {missing} of {rays.theta.size} rays: is the hole in view? "
             f"(the steps along the rays are {typical:.4g} grey levels at the median, "
             f"{threshold:.4g} needed; {scale_words(scale)})")
-    centre_r = low + where * 2 * SAMPLE_PX
     first = _locate(patch, rays, centre_r, FIRST_WINDOW_PX, sign, threshold, FIRST_GAP_PX)
     sigma, window = _second_window(first.spread[np.isfinite(first.radius)])
     guide = np.where(np.isfinite(first.radius), first.radius, centre_r)
@@ -658,8 +722,7 @@ Polarities = tuple[HolePolarity, ...]
 """The rim's step signs: one polarity, or both, each on its own part of the rim."""
 
 
-def _outer_rim(patch: npt.NDArray[np.float32], rays: _Rays,
-               band: tuple[FloatArray, FloatArray], kinds: Polarities,
+def _outer_rim(patch: npt.NDArray[np.float32], search: _Search, kinds: Polarities,
                threshold: float, scale: float) -> tuple[HolePolarity, _Pass]:
     """The first pass of each polarity in `kinds` that finds a rim; the outermost (by the
     median radius) when both do. The rim bounds the lit face: a blind hole's bottom, lit
@@ -670,15 +733,15 @@ def _outer_rim(patch: npt.NDArray[np.float32], rays: _Rays,
     error: NoHoleError | None = None
     for kind in kinds:
         try:
-            p = _ray_pass(patch, rays, band, _sign(kind), threshold, scale)
+            p = _ray_pass(patch, search, _sign(kind), threshold, scale)
         except NoHoleError as e:
             error = error or e
             continue
         radius = p.located.radius[np.isfinite(p.located.radius)]
-        if radius.size >= max(MIN_RIM_SHARE * rays.theta.size, 6):
+        if radius.size >= max(MIN_RIM_SHARE * search.rays.theta.size, 6):
             passes.append((float(np.median(radius)), kind, p))
     if not passes:
-        raise error if error is not None else _too_few(0, rays.theta.size,
+        raise error if error is not None else _too_few(0, search.rays.theta.size,
                                                          "the rim was located")
     _, kind, best = max(passes, key=lambda t: t[0])
     return kind, best
@@ -690,13 +753,12 @@ def _most_rays(p: _Pass) -> HolePolarity:
     return "dark" if np.sum(step > 0) >= np.sum(step < 0) else "bright"
 
 
-def _signed_pass(patch: npt.NDArray[np.float32], rays: _Rays,
-                 band: tuple[FloatArray, FloatArray], kinds: Polarities, threshold: float,
-                 scale: float) -> _Pass:
+def _signed_pass(patch: npt.NDArray[np.float32], search: _Search, kinds: Polarities,
+                 threshold: float, scale: float) -> _Pass:
     """A pass with the step of the one polarity in `kinds`, or with both (`_merged`)."""
     if len(kinds) == 1:
-        return _ray_pass(patch, rays, band, _sign(kinds[0]), threshold, scale)
-    return _merged([_ray_pass(patch, rays, band, _sign(k), threshold, scale, whole=False)
+        return _ray_pass(patch, search, _sign(kinds[0]), threshold, scale)
+    return _merged([_ray_pass(patch, search, _sign(k), threshold, scale, whole=False)
                     for k in kinds])
 
 
@@ -789,18 +851,18 @@ def find_hole(
         high = np.full(rays, 2.0 * origin.radius + STEP_PX)
     else:
         low, high = np.zeros(rays), np.full(rays, math.hypot(rows, cols))
-    rays_from = _Rays(origin.u, origin.v, theta)
+    search = _search(patch, _Rays(origin.u, origin.v, theta), (low, high))
     tried = ((origin.polarity,) if polarity is not None else
              (origin.polarity, _OTHER[origin.polarity]))
     image_c = image_centre(grey) if centre is None else centre
     try:
-        kind, first = _outer_rim(patch, rays_from, (low, high), tried, 0.5 * threshold, scale)
+        kind, first = _outer_rim(patch, search, tried, 0.5 * threshold, scale)
         return _rim_from(patch, first, (kind,), threshold, scale, image_c, (u_off, v_off))
     except NoHoleError as error:
         if len(tried) == 1:
             raise
         # neither polarity alone: both together, ray by ray (_merged)
-        merged = _signed_pass(patch, rays_from, (low, high), tried, 0.5 * threshold, scale)
+        merged = _signed_pass(patch, search, tried, 0.5 * threshold, scale)
         try:
             return _rim_from(patch, merged, tried, threshold, scale, image_c, (u_off, v_off))
         except NoHoleError:
@@ -821,9 +883,8 @@ def _rim_from(patch: npt.NDArray[np.float32], first: _Pass, kinds: Polarities,
     again = _Rays(e.u, e.v, first.rays.theta)
     expected = e.radius_towards(e.u, e.v, first.rays.theta)
     margin = np.maximum(BAND_PX + 2 * first.sigma, 0.15 * expected)
-    second = _signed_pass(patch, again,
-                          (np.maximum(expected - margin, 0.0), expected + margin), kinds,
-                          0.5 * threshold, scale)
+    band = (np.maximum(expected - margin, 0.0), expected + margin)
+    second = _signed_pass(patch, _search(patch, again, band), kinds, 0.5 * threshold, scale)
     kind = kinds[0] if len(kinds) == 1 else _most_rays(second)
     return _result(second, image_c, offset, kind, threshold, scale)
 

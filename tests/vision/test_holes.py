@@ -11,6 +11,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+import rotcal.vision.holes as holes
 from rotcal.vision import Hole, NoHoleError, Region, VisionError, find_hole
 from rotcal.vision.synthetic import (
     Burr,
@@ -345,3 +346,32 @@ def test_a_blind_hole_on_a_face_shaded_across_its_level_is_found_by_both_steps()
     assert found.centre_u_px == pytest.approx((cols - 1) / 2, abs=4.0)
     assert found.centre_v_px == pytest.approx((rows - 1) / 2, abs=0.5)
     assert found.diameter_px == pytest.approx(true_d, rel=0.005)
+
+
+def test_the_search_s_fast_samples_agree_with_the_exact_ones_pixel_centres_at_integers() -> None:
+    """The rim is searched on profiles read by OpenCV's remap and located on exact
+    bilinear samples: on a plane I = 3u + 5v both read pixel (u, v)'s centre at integer
+    (u, v); off the grid remap is off by at most 8 · 1/64 grey levels (OpenCV 4 rounds
+    positions to 1/32 px), the exact sampler by float32 rounding only; NaN outside the
+    patch, as beyond remap's 32767 px (where the exact sampler reads)."""
+    rows, cols = 60, 80
+    v_grid, u_grid = np.mgrid[0:rows, 0:cols]
+    plane = (3.0 * u_grid + 5.0 * v_grid).astype(np.float32)
+    rays = holes._Rays(40.3, 29.7, np.arange(36, dtype=np.float64) * (2 * math.pi / 36))
+    radii = np.arange(0.0, 60.0, 0.37)
+    u = 40.3 + radii[None, :] * np.cos(rays.theta)[:, None]
+    v = 29.7 + radii[None, :] * np.sin(rays.theta)[:, None]
+    truth = np.where((u >= 0) & (u <= cols - 1) & (v >= 0) & (v <= rows - 1),
+                     3.0 * u + 5.0 * v, np.nan)
+    exact, fast = rays.sample(plane, radii), rays.glance(plane, radii)
+    assert np.array_equal(np.isnan(exact), np.isnan(truth))
+    assert np.array_equal(np.isnan(fast), np.isnan(truth))
+    assert np.nanmax(np.abs(exact - truth)) < 1e-4
+    assert np.nanmax(np.abs(fast - truth)) <= 8 / 64 + 1e-3
+    on_grid = holes._Rays(10.0, 20.0, np.array([0.0, math.pi / 2]))
+    assert on_grid.glance(plane, np.array([0.0, 3.0])).tolist() == [[130.0, 139.0],
+                                                                     [130.0, 145.0]]
+    wide = np.zeros((2, holes.REMAP_LIMIT + 1), dtype=np.float32)
+    wide[1, :] = 1.0
+    along = holes._Rays(0.0, 0.5, np.array([0.0]))
+    assert along.glance(wide, np.array([0.0, 32767.0])).tolist() == [[0.5, 0.5]]  # exact
