@@ -23,13 +23,13 @@ import time
 from collections.abc import Iterator, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from rotcal.cli import build_parser
 from rotcal.drivers.virtual.machine import Truth, VirtualMachine, reveal_truth
 from rotcal.drivers.virtual.scene import Scene, SceneError, parse_scene
 from rotcal.simulate.draws import draw_scene
-from rotcal.simulate.truths import target_for, truth_mm
+from rotcal.simulate.truths import TruthError, resolved, target_for, truth_mm
 from rotcal.units import DimensionError, lookup_unit
 
 DONE_EXIT_CODES = (0, 4)  # done (a failed check is a result, not a failed trial)
@@ -196,34 +196,56 @@ def machine_sources(scene: Scene, truth: Truth, decimation: int) -> dict[str, fl
 
 def _fill_values(result: TrialResult, record: Mapping[str, Any], scene: Scene, truth: Truth,
                  truths: Mapping[str, str]) -> None:
-    """Each reported number (vectors and records taken apart), its budget's uc and its
-    truth, both in the value's unit."""
+    """Each reported number (vectors, lists and records taken apart), its budget's uc and
+    its truth, both in the value's unit."""
     for name, entry in record.get("values", {}).items():
+        for leaf in _leaves(name, entry):
+            result.values[leaf.name] = leaf.number
+            result.units[leaf.name] = leaf.unit
+            target = target_for(leaf.name, truths)
+            target = None if target is None else resolved(target, leaf.fields)
+            factor = None if target is None or leaf.unit is None else _factor("mm", leaf.unit)
+            if target is not None and factor is not None:
+                with contextlib.suppress(TruthError):  # a record naming no hole of the scene
+                    result.truths[leaf.name] = truth_mm(target, scene, truth) * factor
         unit = entry.get("unit") if isinstance(entry.get("unit"), str) else None
-        for leaf, number in _leaves(name, entry.get("value")):
-            result.values[leaf] = number
-            result.units[leaf] = unit
-            target = target_for(leaf, truths)
-            if target is not None and unit is not None:
-                factor = _factor("mm", unit)
-                if factor is not None:
-                    result.truths[leaf] = truth_mm(target, scene, truth) * factor
         uc = _budget_uc(entry.get("uncertainty"), unit)
         if uc is not None and name in result.values:
             result.budget_uc[name] = uc
 
 
-def _leaves(name: str, value: Any) -> Iterator[tuple[str, float]]:
-    if isinstance(value, bool) or value is None or isinstance(value, str):
+class _Leaf(NamedTuple):
+    name: str  # `holes[0].position[2]`
+    number: float
+    unit: str | None
+    fields: Mapping[str, str]  # the text fields of the record it lies in (truths' `{FIELD}`)
+
+
+def _leaves(name: str, value: Any, unit: str | None = None,
+            fields: Mapping[str, str] | None = None) -> Iterator[_Leaf]:
+    """Each number of a reported value: a vector's or a list's items by index, a record's
+    fields by name; an entry `{"value", "unit"}` (a value, a record's field, a list's
+    record) with its own unit."""
+    fields = {} if fields is None else fields
+    if _is_entry(value):
+        own = value["unit"] if isinstance(value["unit"], str) else None
+        yield from _leaves(name, value["value"], own, fields)
+    elif isinstance(value, bool) or value is None or isinstance(value, str):
         return
-    if isinstance(value, int | float):
-        yield name, float(value)
+    elif isinstance(value, int | float):
+        yield _Leaf(name, float(value), unit, fields)
     elif isinstance(value, list):
         for i, item in enumerate(value):
-            yield from _leaves(f"{name}[{i}]", item)
+            yield from _leaves(f"{name}[{i}]", item, unit, fields)
     elif isinstance(value, Mapping):
+        texts = {k: v for k, v in ((k, v["value"] if _is_entry(v) else v)
+                                   for k, v in value.items()) if isinstance(v, str)}
         for key, item in value.items():
-            yield from _leaves(f"{name}.{key}", item)
+            yield from _leaves(f"{name}.{key}", item, unit, texts or fields)
+
+
+def _is_entry(value: Any) -> bool:
+    return isinstance(value, Mapping) and "value" in value and "unit" in value
 
 
 def _factor(from_unit: str, to_unit: str) -> float | None:

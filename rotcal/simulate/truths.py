@@ -6,11 +6,16 @@ A target names a truth of the drawn scene, in mm:
   scale's error added: the frame every calibration is made in);
 - `objects.NAME.size.I`: dimension I of an artifact, as drawn (the size its `size` key
   gives, plus the drawn departure from it when `size_u_mm` is set);
-- `holes.NAME.entry.x` (`.y`, `.z`): a hole's true entry, in the true table frame.
+- `holes.NAME.entry.x` (`.y`, `.z`): a hole's true entry, in the true table frame;
+- `holes.NAME.diameter`: a hole's true diameter.
 
-A value's name is matched as written (`X0`, `lengths[2]`, `hole.position[0]`) or with its
-indexes as `[*]` (`lengths[*]`). `DEFAULT_TRUTHS` holds the shipped programs' mappings by
-program name; a scene's `[simulate] truth` table adds to them and overrides them.
+A value's name is matched as written (`X0`, `lengths[2]`, `hole.position[0]`), else by a
+pattern whose `[*]` stands for any index (`lengths[*]`, `holes[*].position[0]`; the one with
+the fewest `[*]` where several match). A target's `{FIELD}` is the text field FIELD of the
+record the value lies in: `holes.{name}.entry.x` for a list of hole records reported by
+index, each matched to the scene's hole by its `name`. `DEFAULT_TRUTHS` holds the shipped
+programs' mappings by program name; a scene's `[simulate] truth` table adds to them and
+overrides them.
 """
 
 from __future__ import annotations
@@ -28,12 +33,17 @@ DEFAULT_TRUTHS: Mapping[str, Mapping[str, str]] = {
                              "Z0": "axis.origin.z"},
     "verify_gauge_block": {"lengths[*]": "objects.gauge.size.0",
                            "mean_mm": "objects.gauge.size.0"},
+    "measure_holes": {"holes[*].position[0]": "holes.{name}.entry.x",
+                      "holes[*].position[1]": "holes.{name}.entry.y",
+                      "holes[*].position[2]": "holes.{name}.entry.z",
+                      "holes[*].diameter": "holes.{name}.diameter"},
 }
 
 _XYZ = {"x": 0, "y": 1, "z": 2}
 _TARGET = re.compile(r"^(?:axis\.origin\.(?P<axis>[xyz])"
                      r"|objects\.(?P<object>[^.]+)\.size\.(?P<index>\d+)"
-                     r"|holes\.(?P<hole>[^.]+)\.entry\.(?P<coord>[xyz]))$")
+                     r"|holes\.(?P<hole>[^.]+)\.(?:entry\.(?P<coord>[xyz])|(?P<diameter>diameter)))$")
+_FIELD = re.compile(r"\{(?P<field>[A-Za-z_][A-Za-z0-9_]*)\}")
 
 
 class TruthError(Exception):
@@ -59,7 +69,7 @@ def target_problem(target: str, scene: Scene) -> str | None:
     match = _TARGET.match(target)
     if match is None:
         return (f"unknown truth {target!r}; known: axis.origin.x|y|z, objects.NAME.size.I, "
-                "holes.NAME.entry.x|y|z")
+                "holes.NAME.entry.x|y|z, holes.NAME.diameter")
     objects = {o.name: o for o in scene.objects}
     if match["object"] is not None:
         artifact = objects.get(match["object"])
@@ -70,14 +80,28 @@ def target_problem(target: str, scene: Scene) -> str | None:
             return f"{match['object']!r} has {len(size)} dimensions (0 to {len(size) - 1})"
     if match["hole"] is not None:
         holes = {h.name for o in scene.objects for h in o.holes}
+        if _FIELD.fullmatch(match["hole"]) is not None:
+            return None if holes else "no holes in the scene"
         if match["hole"] not in holes:
             return f"no hole {match['hole']!r} in the scene"
     return None
 
 
 def target_for(name: str, mapping: Mapping[str, str]) -> str | None:
-    """The truth a value `name` is compared with: its own entry, else its pattern's."""
-    return mapping.get(name, mapping.get(re.sub(r"\[\d+\]", "[*]", name)))
+    """The truth a value `name` is compared with: its own entry, else the pattern's (`[*]`
+    any index) with the fewest `[*]` that matches it."""
+    if name in mapping:
+        return mapping[name]
+    matching = [key for key in mapping if "[*]" in key and re.fullmatch(
+        re.escape(key).replace(re.escape("[*]"), r"\[\d+\]"), name)]
+    return mapping[min(matching, key=lambda k: k.count("[*]"))] if matching else None
+
+
+def resolved(target: str, fields: Mapping[str, str]) -> str | None:
+    """`target` with each `{FIELD}` replaced by the record's text field; None where the
+    record has no such field."""
+    missing = [m["field"] for m in _FIELD.finditer(target) if m["field"] not in fields]
+    return None if missing else _FIELD.sub(lambda m: fields[m["field"]], target)
 
 
 def truth_mm(target: str, scene: Scene, truth: Truth) -> float:
@@ -90,5 +114,9 @@ def truth_mm(target: str, scene: Scene, truth: Truth) -> float:
     if match["object"] is not None:
         artifact = next(o for o in scene.objects if o.name == match["object"])
         return float(getattr(artifact, "size", ())[int(match["index"])])
-    bore = next(b for b in truth.holes_in_table_frame() if b.name == match["hole"])
+    bore = next((b for b in truth.holes_in_table_frame() if b.name == match["hole"]), None)
+    if bore is None:
+        raise TruthError(f"no hole {match['hole']!r} in the scene")
+    if match["diameter"] is not None:
+        return 2.0 * bore.radius_mm
     return float(bore.entry_mm[_XYZ[match["coord"]]])

@@ -27,7 +27,7 @@ def _job(program: Path, scene_text: str, decimation: int = 8) -> trials.Job:
 
 
 def test_the_program_s_files_keep_their_places(tmp_path: Path) -> None:
-    job = _job(PROGRAM, "")
+    job = _job(PROGRAM, (ROOT / "programs" / "scenes" / "measure_holes.toml").read_text("utf-8"))
     root = trials.write_sources(job, tmp_path)
     assert root == tmp_path / "measure_holes.mprog"
     assert (tmp_path / "parts" / "blade_holes.mprog").is_file()  # included by relative path
@@ -35,11 +35,30 @@ def test_the_program_s_files_keep_their_places(tmp_path: Path) -> None:
 
 
 def test_values_are_taken_apart_and_budgets_put_in_their_unit() -> None:
-    assert list(trials._leaves("p", [1.0, {"x": 2, "ok": True, "s": "a"}])) == [
-        ("p[0]", 1.0), ("p[1].x", 2.0)]
+    assert [(leaf.name, leaf.number) for leaf in trials._leaves(
+        "p", [1.0, {"x": 2, "ok": True, "s": "a"}])] == [("p[0]", 1.0), ("p[1].x", 2.0)]
     assert trials._budget_uc({"U": 0.98, "k": 2.0, "unit": "µm"}, "mm") == pytest.approx(0.00049)
     assert trials._budget_uc({"U": 1.0, "k": 2.0, "unit": "deg"}, "mm") is None
     assert trials._budget_uc(None, "mm") is None
+
+
+def test_a_list_of_records_is_taken_apart_with_each_field_s_unit_and_its_record_s_names(
+        ) -> None:
+    """As the run record writes `holes` (record.py's value_json): a list of entries, each a
+    record of entries."""
+    hole = {"value": {"name": {"value": "H2", "unit": None},
+                      "diameter": {"value": 0.6, "unit": "mm"},
+                      "position": {"value": [1.0, 2.0, 3.0], "unit": "mm"},
+                      "axis_angle": {"value": 3.5, "unit": "deg"}},
+            "unit": None, "kind": "record"}
+    leaves = list(trials._leaves("holes", {"value": [hole], "unit": None}))
+    assert [(leaf.name, leaf.number, leaf.unit) for leaf in leaves] == [
+        ("holes[0].diameter", 0.6, "mm"), ("holes[0].position[0]", 1.0, "mm"),
+        ("holes[0].position[1]", 2.0, "mm"), ("holes[0].position[2]", 3.0, "mm"),
+        ("holes[0].axis_angle", 3.5, "deg")]
+    assert all(leaf.fields == {"name": "H2"} for leaf in leaves)
+    assert [(leaf.name, leaf.unit) for leaf in trials._leaves(
+        "X0", {"value": 204.8, "unit": "mm"})] == [("X0", "mm")]
 
 
 def test_one_calibrate_axis_trial_against_its_truth() -> None:
