@@ -11,9 +11,9 @@ A target names a truth of the drawn scene, in mm:
 
 A value's name is matched as written (`X0`, `lengths[2]`, `hole.position[0]`), else by a
 pattern whose `[*]` stands for any index (`lengths[*]`, `holes[*].position[0]`; the one with
-the fewest `[*]` where several match). A target's `{FIELD}` is the text field FIELD of the
-record the value lies in: `holes.{name}.entry.x` for a list of hole records reported by
-index, each matched to the scene's hole by its `name`. `DEFAULT_TRUTHS` holds the shipped
+the fewest `[*]` where several match). A hole's name may be `{FIELD}`, the text field FIELD
+of the record the value lies in: `holes.{name}.entry.x` for a list of hole records reported
+by index, each matched to the scene's hole by its `name`. `DEFAULT_TRUTHS` holds the shipped
 programs' mappings by program name; a scene's `[simulate] truth` table adds to them and
 overrides them.
 """
