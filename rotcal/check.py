@@ -69,6 +69,8 @@ class CheckedProgram:
 class CheckResult:
     program: CheckedProgram | None
     diagnostics: list[Diagnostic]
+    definitions: list[Definition] = field(default_factory=list)
+    """Every variable given a value, where and with what type (for an editor)."""
 
     @property
     def errors(self) -> list[Diagnostic]:
@@ -169,6 +171,7 @@ class Definition:
     span: ast.Span
     kind: str  # "param", "var", "loop"
     used: bool = False
+    type: t.Type | None = None  # what a variable is given here (for an editor's hover)
 
 
 @dataclass
@@ -494,7 +497,7 @@ class _Checker:
             self.error(f"'{name}' is the name of a function", span)
             return
         self.check_suffix(name, ty, span)
-        d = Definition(name, span, kind)
+        d = Definition(name, span, kind, type=ty)
         if not self.calls:  # a body checked for one call repeats the generic pass's names
             self.definitions.append(d)
         env.bind(name, Symbol(ty, frozenset([d]), "var"))
@@ -1285,6 +1288,6 @@ def check(unit: ProgramUnit, overrides: Mapping[str, str] | None = None,
 
     diagnostics = sorted(checker.diagnostics, key=program_order)
     if any(d.is_error for d in diagnostics):
-        return CheckResult(None, diagnostics)
+        return CheckResult(None, diagnostics, checker.definitions)
     program = CheckedProgram(unit, name, dict(checker.params), dict(checker.procedures))
-    return CheckResult(program, diagnostics)
+    return CheckResult(program, diagnostics, checker.definitions)

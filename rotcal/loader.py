@@ -12,6 +12,7 @@ under its library name (`rotcal:lib/edges.mprog:6:13: error: ...`).
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path, PurePosixPath
@@ -101,24 +102,28 @@ def _raise(display: str, message: str) -> NoReturn:
     raise RotcalSyntaxError(Diagnostic("error", message, span))
 
 
-def load_program(path: Path, display: str | None = None) -> LoadResult:
-    """Parse `path` and, recursively, its includes. Never raises for bad input."""
+def load_program(path: Path, display: str | None = None,
+                 texts: Mapping[Path, str] | None = None) -> LoadResult:
+    """Parse `path` and, recursively, its includes. Never raises for bad input. `texts`
+    (by resolved path) are read instead of those files: an editor's unsaved documents."""
     display = display if display is not None else str(path)
     sources: dict[str, str] = {}
     diagnostics: list[Diagnostic] = []
-    root = _parse_file(path, display, sources, diagnostics)
+    texts = texts or {}
+    root = _parse_file(path, display, sources, diagnostics, texts)
     if root is None:
         return LoadResult(None, diagnostics, sources)
     unit = ProgramUnit(root=root, root_path=path, sources=sources)
     tree = _Tree(path.resolve().parent, library=False)
-    _resolve(unit, root, path.resolve(), display, tree, [path.resolve()], diagnostics)
+    _resolve(unit, root, path.resolve(), display, tree, [path.resolve()], diagnostics, texts)
     return LoadResult(unit, diagnostics, sources)
 
 
 def _parse_file(path: Path, display: str, sources: dict[str, str],
-                diagnostics: list[Diagnostic]) -> ast.Program | None:
+                diagnostics: list[Diagnostic], texts: Mapping[Path, str]) -> ast.Program | None:
     try:
-        raw = read_source(path, display)
+        resolved = path.resolve()
+        raw = texts[resolved] if resolved in texts else read_source(path, display)
         text = raw.decode("utf-8", errors="replace") if isinstance(raw, bytes) else raw
         sources[display] = text.lstrip("\ufeff").replace("\r\n", "\n").replace("\r", "\n")
         return parse(raw, display)
@@ -128,19 +133,20 @@ def _parse_file(path: Path, display: str, sources: dict[str, str],
 
 
 def _resolve(unit: ProgramUnit, program: ast.Program, path: Path, display: str,
-             tree: _Tree, chain: list[Path], diagnostics: list[Diagnostic]) -> None:
+             tree: _Tree, chain: list[Path], diagnostics: list[Diagnostic],
+             texts: Mapping[Path, str]) -> None:
     for statement in _top_level_includes(program):
         try:
             target = _target(statement.path, path, display, tree, chain)
         except _Refused as refused:
             diagnostics.append(Diagnostic("error", str(refused), statement.span))
             continue
-        included = _parse_file(target.path, target.display, unit.sources, diagnostics)
+        included = _parse_file(target.path, target.display, unit.sources, diagnostics, texts)
         if included is None:
             continue
         unit.included[(display, statement.path)] = included
         _resolve(unit, included, target.path, target.display, target.tree,
-                 [*chain, target.path], diagnostics)
+                 [*chain, target.path], diagnostics, texts)
 
 
 class _Refused(Exception):

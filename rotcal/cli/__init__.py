@@ -20,7 +20,7 @@ from rotcal.shutdown import (
 )
 
 SUBCOMMANDS = ("check", "run", "simulate", "report", "edge", "hole", "focus", "sim",
-               "camera", "fmt")
+               "camera", "fmt", "lsp")
 
 
 def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
