@@ -122,6 +122,7 @@ async def test_diagnostics_across_an_include(client: LanguageClient,
 
 async def test_hover(client: LanguageClient, workspace: Path) -> None:
     main = workspace / "main.mprog"
+    assert await _open(client, main, MAIN) == []  # each test stands alone (xdist)
     statement = await client.text_document_hover_async(lsp.HoverParams(**_at(main, 6, 5)))  # move
     param = await client.text_document_hover_async(lsp.HoverParams(**_at(main, 12, 20)))  # L
     unit = await client.text_document_hover_async(lsp.HoverParams(**_at(main, 3, 14)))  # mm
@@ -143,6 +144,7 @@ async def test_hover(client: LanguageClient, workspace: Path) -> None:
 async def test_completion_in_a_procedure_and_after_a_dot(client: LanguageClient,
                                                          workspace: Path) -> None:
     main = workspace / "main.mprog"
+    assert await _open(client, main, MAIN) == []  # each test stands alone (xdist)
     inside = await client.text_document_completion_async(lsp.CompletionParams(
         **_at(main, 7, 4)))
     assert isinstance(inside, lsp.CompletionList)
@@ -161,6 +163,7 @@ async def test_completion_in_a_procedure_and_after_a_dot(client: LanguageClient,
 
 async def test_definition_across_an_include(client: LanguageClient, workspace: Path) -> None:
     main, lib = workspace / "main.mprog", workspace / "lib.mprog"
+    assert await _open(client, main, MAIN) == []  # each test stands alone (xdist)
     procedure = await client.text_document_definition_async(
         lsp.DefinitionParams(**_at(main, 12, 14)))  # helper
     included = await client.text_document_definition_async(
@@ -173,6 +176,7 @@ async def test_definition_across_an_include(client: LanguageClient, workspace: P
 
 async def test_symbols_and_formatting(client: LanguageClient, workspace: Path) -> None:
     main = workspace / "main.mprog"
+    assert await _open(client, main, MAIN) == []  # each test stands alone (xdist)
     symbols = await client.text_document_document_symbol_async(lsp.DocumentSymbolParams(
         text_document=lsp.TextDocumentIdentifier(uri=_uri(main))))
     assert symbols is not None
