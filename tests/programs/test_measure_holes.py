@@ -13,6 +13,7 @@ leave a margin over these: 6 µm, 4 µm and 1°.
 
 from __future__ import annotations
 
+import math
 import shutil
 from pathlib import Path
 
@@ -114,3 +115,64 @@ def test_a_blind_hole_on_a_face_turned_28_degrees_from_the_view_is_measured(
     assert max(map(abs, errors_um)) <= POSITION_UM, errors_um
     diameter_um = (fields["diameter"]["value"] - 2 * bore.radius_mm) * UM_PER_MM
     assert abs(diameter_um) <= DIAMETER_UM, diameter_um
+
+
+SIGMA_DEG = 26.0
+DRILL = (math.cos(math.radians(SIGMA_DEG)), math.sin(math.radians(SIGMA_DEG)), 0.0)
+HEIGHTS_MM = (8.0, 12.0, 20.0, 24.0)
+DRILLED_UM = ((12, 8), (-10, 6), (15, -9), (-6, 11))  # each entry off the drawing, y and z
+TURNED_HOLES = "procedure blade_holes()\n    return [" + ", \\\n        ".join(
+    f'{{name: "T{i}", diameter: 1.0 mm, entry: (-1.0 mm, 0.0 mm, {z} mm), '
+    f"direction: ({DRILL[0]:.7f}, {DRILL[1]:.7f}, 0.0)}}"
+    for i, z in enumerate(HEIGHTS_MM, 1)) + "]\nend\n"
+TURNED_PLATE = """
+[[objects]]
+kind = "cuboid"
+name = "plate"
+size = [2.0, 30.0, 30.0]
+position = [0.0, 0.0]
+texture_rms = 0.03
+""" + "".join(f"""
+[[objects.holes]]
+name = "T{i}"
+diameter = 1.004
+entry = [-1.0, {dy * 1e-3}, {z + dz * 1e-3}]
+direction = [{DRILL[0]:.6f}, {DRILL[1]:.6f}, 0.002]
+depth = "through"
+""" for i, (z, (dy, dz)) in enumerate(zip(HEIGHTS_MM, DRILLED_UM, strict=True), 1))
+ALONG_VIEW_RMS_UM = 2.5
+
+
+def test_the_depth_of_a_face_turned_26_degrees_from_the_view_is_read_at_the_rim(
+        tmp_path: Path) -> None:
+    """Four Ø1 mm holes leaning 26° round a plate (2×): turned to the view, the face is
+    turned 26° from it, and each column of the fine focus's band is 1.1 µm deeper than the
+    last. A band ±0.15 mm wide read its columns' depths averaged with their texture's
+    contrast for weight: along the view −4.7, +2.2, −1.5, +2.4 µm (RMS 2.9 µm; with the
+    scene's noise seed 32 in place of 31, RMS 3.9 µm). On ±0.075 mm over 0.7 mm of rows:
+    +0.8, +6.8, −0.1, −0.1 µm with 15 captures (RMS 3.4 µm: T2 the focus's scatter), and
+    +2.0, +1.2, +1.3, +2.6 µm with the program's 25 (RMS 1.8 µm; seed 32: 1.5 µm)."""
+    cal = run_program(CALIBRATE, SCENES / "calibrate_axis.toml", tmp_path / "cal",
+                      tmp_path / "cal.sqlite", decimation=4)
+    assert cal.exit_code == 0, cal.result.get("error")
+    program = tmp_path / "measure_holes.mprog"
+    shutil.copy(PROGRAMS / "measure_holes.mprog", program)
+    (tmp_path / "parts").mkdir()
+    (tmp_path / "parts" / "blade_holes.mprog").write_text(TURNED_HOLES, encoding="utf-8")
+    default = (SCENES / "measure_holes.toml").read_text("utf-8")
+    scene = tmp_path / "plate.toml"
+    scene.write_text(default[:default.index("[[objects]]")] + TURNED_PLATE, encoding="utf-8")
+    run = run_program(program, scene, tmp_path / "holes", tmp_path / "cal.sqlite",
+                      decimation=2)
+    assert run.exit_code == 0, run.result.get("error") or run.result["checks"]
+    truth = {bore.name: bore for bore in reveal_truth(
+        VirtualMachine(load_scene(scene), decimation=2)).holes_in_table_frame()}
+    along = []  # the error along the view: the drill, turned to the camera's axis
+    for hole in run.result["values"]["holes"]["value"]:
+        fields = hole["value"]
+        bore = truth[fields["name"]["value"]]
+        along_um = sum((m - t) * UM_PER_MM * w for m, t, w in
+                       zip(fields["position"]["value"], bore.entry_mm, DRILL, strict=True))
+        along.append(along_um)
+    assert len(along) == len(HEIGHTS_MM)
+    assert math.sqrt(sum(a * a for a in along) / len(along)) <= ALONG_VIEW_RMS_UM, along
