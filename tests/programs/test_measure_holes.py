@@ -4,10 +4,11 @@ its diameter and its axis angle, against the hidden truth.
 
 Two of the eight holes (H1 radial, H4 leaning 25° down), through a copy of the program with
 a two-hole drawing, on a 2× decimated sensor (2.3 µm pixels): the blade's narrow focus band
-needs that many pixels. Measured here (the coarse focus on a strip of columns): position
-errors (x, y, z) −0.5, +0.7, −0.1 µm (H1) and +0.1, −1.6, −1.4 µm (H4); diameters +0.8 and
-+0.3 µm; H4's lean 25.44° for the drawing's 25.00° (the truth's drill is 0.1–0.5° off the
-drawing's). The bounds below
+needs that many pixels. Measured here (the fine focus on ±0.075 mm of columns, 25
+captures): position errors (x, y, z) +2.4, +1.8, +0.1 µm (H1) and +1.3, +0.9, −1.2 µm (H4);
+diameters +0.8 and +0.3 µm; H4's lean 25.42° for the drawing's 25.00° (the truth's drill is
+0.1–0.5° off the drawing's). (On ±0.15 mm with 15 captures: −0.5, +0.7, −0.1 µm and +0.1,
+−1.6, −1.4 µm.) The bounds below
 leave a margin over these: 6 µm, 4 µm and 1°.
 """
 
