@@ -37,14 +37,33 @@ end
 POSITION_UM, DIAMETER_UM, ANGLE_DEG = 6.0, 4.0, 1.0
 
 
-def test_holes_land_in_the_table_frame_where_they_truly_are(tmp_path: Path) -> None:
+def calibrate(tmp_path: Path) -> None:
+    """calibrate_axis on its default scene (4×), its axis stored in tmp_path/cal.sqlite."""
     cal = run_program(CALIBRATE, SCENES / "calibrate_axis.toml", tmp_path / "cal",
                       tmp_path / "cal.sqlite", decimation=4)
     assert cal.exit_code == 0, cal.result.get("error")
+
+
+def program_drawing(tmp_path: Path, blade_holes: str) -> Path:
+    """A copy of measure_holes.mprog whose included drawing is `blade_holes`."""
     program = tmp_path / "measure_holes.mprog"
     shutil.copy(PROGRAMS / "measure_holes.mprog", program)
     (tmp_path / "parts").mkdir()
-    (tmp_path / "parts" / "blade_holes.mprog").write_text(TWO_HOLES, encoding="utf-8")
+    (tmp_path / "parts" / "blade_holes.mprog").write_text(blade_holes, encoding="utf-8")
+    return program
+
+
+def plate_scene(tmp_path: Path, objects: str) -> Path:
+    """The default scene's machine with `objects` (TOML) in place of its blade."""
+    default = (SCENES / "measure_holes.toml").read_text("utf-8")
+    scene = tmp_path / "plate.toml"
+    scene.write_text(default[:default.index("[[objects]]")] + objects, encoding="utf-8")
+    return scene
+
+
+def test_holes_land_in_the_table_frame_where_they_truly_are(tmp_path: Path) -> None:
+    calibrate(tmp_path)
+    program = program_drawing(tmp_path, TWO_HOLES)
     run = run_program(program, SCENES / "measure_holes.toml", tmp_path / "holes",
                       tmp_path / "cal.sqlite", decimation=2)
     assert run.exit_code == 0, run.result.get("error") or run.result["checks"]
@@ -97,16 +116,9 @@ def test_a_blind_hole_on_a_face_turned_28_degrees_from_the_view_is_measured(
     on a strip of columns through the whole hole peaked there ("focus curve peaks at the
     upper end of the range"); on the face above the rim it finds the face. Measured here:
     position errors (x, y, z) −0.4, +0.1, +0.2 µm, diameter +1.1 µm."""
-    cal = run_program(CALIBRATE, SCENES / "calibrate_axis.toml", tmp_path / "cal",
-                      tmp_path / "cal.sqlite", decimation=4)
-    assert cal.exit_code == 0, cal.result.get("error")
-    program = tmp_path / "measure_holes.mprog"
-    shutil.copy(PROGRAMS / "measure_holes.mprog", program)
-    (tmp_path / "parts").mkdir()
-    (tmp_path / "parts" / "blade_holes.mprog").write_text(ONE_BLIND_HOLE, encoding="utf-8")
-    default = (SCENES / "measure_holes.toml").read_text("utf-8")
-    scene = tmp_path / "plate.toml"
-    scene.write_text(default[:default.index("[[objects]]")] + BLIND_PLATE, encoding="utf-8")
+    calibrate(tmp_path)
+    program = program_drawing(tmp_path, ONE_BLIND_HOLE)
+    scene = plate_scene(tmp_path, BLIND_PLATE)
     run = run_program(program, scene, tmp_path / "holes", tmp_path / "cal.sqlite",
                       decimation=2)
     assert run.exit_code == 0, run.result.get("error") or run.result["checks"]
@@ -147,10 +159,7 @@ def test_on_a_tilted_axis_a_hole_lands_in_the_tables_own_axes(tmp_path: Path) ->
     saver.write_text(f'program "tilted_axis"\nsave calibration origin ({origin}), direction '
                      f"({', '.join(repr(v) for v in direction)})\n", encoding="utf-8")
     assert run_program(saver, scene, tmp_path / "save", store).exit_code == 0
-    program = tmp_path / "measure_holes.mprog"
-    shutil.copy(PROGRAMS / "measure_holes.mprog", program)
-    (tmp_path / "parts").mkdir()
-    (tmp_path / "parts" / "blade_holes.mprog").write_text(ONE_HOLE, encoding="utf-8")
+    program = program_drawing(tmp_path, ONE_HOLE)
     run = run_program(program, scene, tmp_path / "holes", store, ['axis_from="tilted_axis"'],
                       decimation=2)
     assert run.exit_code == 0, run.result.get("error") or run.result["checks"]
@@ -198,16 +207,9 @@ def test_the_depth_of_a_face_turned_26_degrees_from_the_view_is_read_at_the_rim(
     scene's noise seed 32 in place of 31, RMS 3.9 µm). On ±0.075 mm over 0.7 mm of rows:
     +0.8, +6.8, −0.1, −0.1 µm with 15 captures (RMS 3.4 µm: T2 the focus's scatter), and
     +2.0, +1.2, +1.3, +2.6 µm with the program's 25 (RMS 1.8 µm; seed 32: 1.5 µm)."""
-    cal = run_program(CALIBRATE, SCENES / "calibrate_axis.toml", tmp_path / "cal",
-                      tmp_path / "cal.sqlite", decimation=4)
-    assert cal.exit_code == 0, cal.result.get("error")
-    program = tmp_path / "measure_holes.mprog"
-    shutil.copy(PROGRAMS / "measure_holes.mprog", program)
-    (tmp_path / "parts").mkdir()
-    (tmp_path / "parts" / "blade_holes.mprog").write_text(TURNED_HOLES, encoding="utf-8")
-    default = (SCENES / "measure_holes.toml").read_text("utf-8")
-    scene = tmp_path / "plate.toml"
-    scene.write_text(default[:default.index("[[objects]]")] + TURNED_PLATE, encoding="utf-8")
+    calibrate(tmp_path)
+    program = program_drawing(tmp_path, TURNED_HOLES)
+    scene = plate_scene(tmp_path, TURNED_PLATE)
     run = run_program(program, scene, tmp_path / "holes", tmp_path / "cal.sqlite",
                       decimation=2)
     assert run.exit_code == 0, run.result.get("error") or run.result["checks"]
