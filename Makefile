@@ -1,5 +1,6 @@
 # make demo: set up .venv and run the main job (a calibration on the virtual machine)
-# make test: set up .venv, install mbpoll and chromium if missing, run lint, types and the tests
+# make test: set up .venv, install mbpoll and chromium if missing, run lint, types, the
+# programs' layout (rotcal fmt --check) and the tests
 # make bench: run the benchmarks, figures into bench/results.json and bench/results.md
 PYTHON ?= python3
 VENV := .venv
@@ -28,6 +29,7 @@ demo: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy
+	$(BIN)/rotcal fmt --check programs/   # every shipped program in its canonical layout
 
 # the derandomized `ci` profile, as CI runs it: the same examples on every machine;
 # `HYPOTHESIS_PROFILE=dev make test` explores more (and new) examples
