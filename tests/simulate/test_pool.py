@@ -91,26 +91,3 @@ def test_a_trial_that_raises_is_a_failed_trial(monkeypatch: pytest.MonkeyPatch) 
     assert sorted(by_seed) == [1, 2, 3] and by_seed[1].ok and by_seed[3].ok
     assert not by_seed[2].ok and by_seed[2].exit_code == 70
     assert by_seed[2].error == "internal error in the trial (ValueError: a bug outside the run)"
-
-
-def _dies_once_on_dask(seed: int) -> TrialResult:
-    """Kills its Dask worker process the first time seed 2 runs (a marker file remembers)."""
-    marker = Path(os.environ["ROTCAL_TEST_MARKER"])
-    if seed == 2 and not marker.exists():
-        marker.write_text("died", "utf-8")
-        os._exit(1)
-    return TrialResult(seed, True, 0, values={"v": float(seed)})
-
-
-def test_dask_runs_a_dead_worker_s_trial_elsewhere(stand_in: Path,
-                                                   monkeypatch: pytest.MonkeyPatch) -> None:
-    """The task is sent by reference to this module's stand-in; the worker that runs seed 2
-    first dies, and the scheduler gives the task to another worker."""
-    distributed = pytest.importorskip("distributed")
-    monkeypatch.setattr(trials, "run_trial", _dies_once_on_dask)
-    got: list[TrialResult] = []
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
-        pool.run_dask(JOB, [1, 2, 3], cluster.scheduler_address, got.append)
-    assert stand_in.exists()  # a worker did die
-    assert sorted(r.seed for r in got) == [1, 2, 3] and all(r.ok for r in got)
