@@ -85,20 +85,21 @@ def test_holes_land_in_the_table_frame_where_they_truly_are(tmp_path: Path) -> N
         assert fields["u_x_um"]["unit"] == "µm" and fields["u_x_um"]["value"] > 0
 
 
-ONE_BLIND_HOLE = """\
-procedure blade_holes()
-    return [{name: "B1", diameter: 0.31 mm, entry: (-1.0 mm, 0.0 mm, 15.0 mm), \\
-        direction: (0.8829476, 0.4694716, 0.0)}]
-end
-"""
-BLIND_PLATE = """
+PLATE = """
 [[objects]]
 kind = "cuboid"
 name = "plate"
 size = [2.0, 30.0, 30.0]
 position = [0.0, 0.0]
 texture_rms = 0.03
-
+"""  # a 2 mm plate 30 mm square, on the table's centre
+ONE_BLIND_HOLE = """\
+procedure blade_holes()
+    return [{name: "B1", diameter: 0.31 mm, entry: (-1.0 mm, 0.0 mm, 15.0 mm), \\
+        direction: (0.8829476, 0.4694716, 0.0)}]
+end
+"""
+BLIND_PLATE = PLATE + """
 [[objects.holes]]
 name = "B1"
 diameter = 0.3091
@@ -180,14 +181,7 @@ TURNED_HOLES = "procedure blade_holes()\n    return [" + ", \\\n        ".join(
     f'{{name: "T{i}", diameter: 1.0 mm, entry: (-1.0 mm, 0.0 mm, {z} mm), '
     f"direction: ({DRILL[0]:.7f}, {DRILL[1]:.7f}, 0.0)}}"
     for i, z in enumerate(HEIGHTS_MM, 1)) + "]\nend\n"
-TURNED_PLATE = """
-[[objects]]
-kind = "cuboid"
-name = "plate"
-size = [2.0, 30.0, 30.0]
-position = [0.0, 0.0]
-texture_rms = 0.03
-""" + "".join(f"""
+TURNED_PLATE = PLATE + "".join(f"""
 [[objects.holes]]
 name = "T{i}"
 diameter = 1.004
